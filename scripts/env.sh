@@ -1,0 +1,15 @@
+# Source this to get the nanopos workspace: venv, built workspace, DDS kept on this machine.
+_nanopos_root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+# shellcheck disable=SC1091
+source "$_nanopos_root/.venv/bin/activate"
+export AMENT_PREFIX_PATH="${AMENT_PREFIX_PATH:-$_nanopos_root/.venv}"
+_nanopos_setup="$_nanopos_root/ros2_ws/install/setup.bash"
+# colcon's setup scripts read unset variables; relax nounset while sourcing them.
+_nanopos_opts=$-; set +u
+# shellcheck disable=SC1090
+source "$_nanopos_setup"
+case $_nanopos_opts in *u*) set -u ;; esac
+export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
+export NANOPOS_ROOT="$_nanopos_root"
+unset _nanopos_root _nanopos_setup _nanopos_opts

@@ -1,0 +1,1 @@
+"""nanopos_bringup: scenarios, launch, recording, replay, inspection and reports."""

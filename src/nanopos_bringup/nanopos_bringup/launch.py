@@ -1,0 +1,209 @@
+"""Scripted launch: every node of a scenario as its own process, from the installed executables.
+
+``launch(scenario)`` writes each node's parameters to a ROS parameters file, starts the
+recorder and the peers, then the rigs (which wait for their subscribers), waits for the rigs
+to finish their duration, stops the others with SIGINT (SIGKILL after a grace period), and
+returns a ``RunSummary`` read back from the recording. Ctrl-C stops the run the same way and
+keeps the recording. DDS discovery stays on this machine unless the caller's environment says
+otherwise (``ROS_AUTOMATIC_DISCOVERY_RANGE``).
+"""
+from __future__ import annotations
+
+import dataclasses
+import datetime
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+from typing import Mapping, TextIO
+
+import yaml
+from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+
+from nanopos_plant.presets import config_dir
+
+from .scenario import NodeLaunch, Scenario, load_scenario
+from .summary import RunSummary, summarize
+
+__all__ = ["launch", "executable_path", "node_environment", "Process"]
+
+STOP_GRACE_S = 10.0
+
+
+def executable_path(package: str, executable: str) -> pathlib.Path:
+    """Where ``ros2 run package executable`` finds it: ``<prefix>/lib/<package>/<executable>``."""
+    try:
+        prefix = pathlib.Path(get_package_prefix(package))
+    except PackageNotFoundError:
+        raise ValueError(f"package {package!r} is not in the ament index "
+                         "(source ros2_ws/install/setup.bash after colcon build)") from None
+    path = prefix / "lib" / package / executable
+    if not os.access(path, os.X_OK):
+        raise ValueError(f"package {package!r} has no executable {executable!r} ({path})")
+    return path
+
+
+def node_environment(domain_id: int | None = None, base: Mapping[str, str] | None = None):
+    """The environment nodes run in: discovery on localhost unless set, a domain if given."""
+    env = dict(os.environ if base is None else base)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+    env.setdefault("NANOPOS_CONFIG", str(config_dir()))
+    env["PYTHONUNBUFFERED"] = "1"
+    if domain_id is not None:
+        env["ROS_DOMAIN_ID"] = str(domain_id)
+    return env
+
+
+def _params_file(node: NodeLaunch, folder: pathlib.Path, schema_types: Mapping[str, type]):
+    values = {}
+    for key, value in node.parameters.items():
+        if schema_types.get(key) is float and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        if isinstance(value, list) and schema_types.get(key) is float:
+            value = [float(v) for v in value]
+        values[key] = value
+    fqn = f"{node.namespace.rstrip('/')}/{node.name}"
+    path = folder / f"{fqn.strip('/').replace('/', '.')}.yaml"
+    path.write_text(yaml.safe_dump({fqn: {"ros__parameters": values}}, sort_keys=False))
+    return path
+
+
+@dataclasses.dataclass
+class Process:
+    """A started node: its command, its log file and its ``Popen``."""
+
+    label: str
+    command: list[str]
+    log_path: pathlib.Path
+    popen: subprocess.Popen
+
+    def stop(self, grace_s: float = STOP_GRACE_S) -> int:
+        """SIGINT, then SIGKILL after ``grace_s``; the exit code."""
+        if self.popen.poll() is None:
+            self.popen.send_signal(signal.SIGINT)
+            try:
+                self.popen.wait(grace_s)
+            except subprocess.TimeoutExpired:
+                self.popen.kill()
+                self.popen.wait()
+        return self.popen.returncode
+
+
+def _start(label: str, command: list[str], logs: pathlib.Path, env) -> Process:
+    log_path = logs / f"{label.strip('/').replace('/', '.')}.log"
+    log = open(log_path, "w")
+    popen = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=env,
+                             stdin=subprocess.DEVNULL, start_new_session=True)
+    log.close()
+    return Process(label, command, log_path, popen)
+
+
+def _schema_types() -> dict[str, type]:
+    from nanopos_plant.rig_settings import RIG_PARAMETERS
+
+    types = {}
+    for item in RIG_PARAMETERS:
+        default = item.default[0] if isinstance(item.default, list) else item.default
+        types[item.name] = type(default)
+    return types
+
+
+def _default_run_dir(scenario: Scenario) -> pathlib.Path:
+    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S-%f")
+    return config_dir().parent / "runs" / f"{scenario.name}-{stamp}"
+
+
+def launch(scenario: Scenario | str | os.PathLike, *, duration_s: float | None = None,
+           run_dir: str | os.PathLike | None = None, domain_id: int | None = None,
+           out: TextIO | None = sys.stdout, env: Mapping[str, str] | None = None) -> RunSummary:
+    """Run ``scenario`` to its end (or ``duration_s`` simulated seconds); the run's summary.
+
+    ``run_dir`` receives ``params/``, ``logs/`` and, when the scenario records, the recording
+    ``bag/`` (default ``runs/<scenario>-<time>``). ``out`` gets progress lines (None: silent).
+    """
+    if not isinstance(scenario, Scenario):
+        scenario = load_scenario(scenario)
+    if duration_s is not None:
+        if not duration_s > 0:
+            raise ValueError(f"duration_s must be > 0, got {duration_s!r}")
+        scenario = dataclasses.replace(scenario, duration_s=float(duration_s), nodes=tuple(
+            dataclasses.replace(n, parameters={**n.parameters, "duration_s": float(duration_s)})
+            if n.executable == "rig" else n for n in scenario.nodes))
+    folder = pathlib.Path(run_dir) if run_dir else _default_run_dir(scenario)
+    params_dir, logs = folder / "params", folder / "logs"
+    params_dir.mkdir(parents=True, exist_ok=True)
+    logs.mkdir(exist_ok=True)
+    node_env = node_environment(domain_id, env)
+    types = _schema_types()
+    say = (lambda text: print(text, file=out, flush=True)) if out else (lambda text: None)
+    processes: list[Process] = []
+    bag_dir = folder / "bag"
+    started = time.monotonic()
+    interrupted = False
+    try:
+        if scenario.record:
+            topics = scenario.record_topics()
+            recorder_params = folder / "params" / "recorder.yaml"
+            recorder_params.write_text(yaml.safe_dump({"/recorder": {"ros__parameters": {
+                "output_dir": str(bag_dir), "topics": list(topics),
+                "types": list(topics.values())}}}))
+            processes.append(_start("recorder", [
+                str(executable_path("nanopos_bringup", "recorder")), "--ros-args",
+                "--params-file", str(recorder_params)], logs, node_env))
+        for node in scenario.nodes:
+            params = _params_file(node, params_dir, types if node.executable == "rig" else {})
+            command = [str(executable_path(node.package, node.executable)), "--ros-args",
+                       "-r", f"__ns:={node.namespace}", "-r", f"__node:={node.name}",
+                       "--params-file", str(params)]
+            if node.executable != "rig":
+                command += ["-p", "use_sim_time:=true"]
+            processes.append(_start(f"{node.namespace}/{node.name}", command, logs, node_env))
+        say(f"launched {scenario.name}: {len(processes)} processes, logs in {logs}")
+        rigs = [p for p in processes if p.label.endswith("/rig")]
+        _wait_for_rigs(rigs, processes, say)
+    except KeyboardInterrupt:
+        interrupted = True
+        say("interrupted: stopping the run and keeping the recording")
+    finally:
+        exit_codes = _stop_all(processes)
+    wall_s = time.monotonic() - started
+    failed = {p.label: code for p, code in zip(processes, exit_codes) if code not in (0, None)}
+    summary = summarize(folder, bag_dir if scenario.record else None, scenario, wall_s,
+                        exit_codes=dict(zip((p.label for p in processes), exit_codes)),
+                        interrupted=interrupted)
+    if failed and not interrupted:
+        logs_tail = "; ".join(f"{label} exited {code} (see {logs})"
+                              for label, code in failed.items())
+        summary = dataclasses.replace(summary, problems=summary.problems + [logs_tail])
+    return summary
+
+
+def _wait_for_rigs(rigs: list[Process], processes: list[Process], say) -> None:
+    """Wait until every rig has exited, echoing their progress; stop early if a node dies."""
+    offsets = {p.label: 0 for p in rigs}
+    while any(p.popen.poll() is None for p in rigs):
+        time.sleep(0.2)
+        for p in rigs:
+            with open(p.log_path) as log:
+                log.seek(offsets[p.label])
+                for line in log.read().splitlines():
+                    if "progress:" in line:
+                        say(f"  {p.label} {line.split('progress:', 1)[1].strip()}")
+                offsets[p.label] = log.tell()
+        dead = [p for p in processes if p not in rigs and p.popen.poll() not in (None, 0)]
+        if dead:
+            say(f"  {dead[0].label} exited with {dead[0].popen.returncode}; see {dead[0].log_path}")
+            break
+
+
+def _stop_all(processes: list[Process]) -> list[int]:
+    """Rigs first, then peers, the recorder last (so that it records everything)."""
+    order = sorted(processes, key=lambda p: (0 if p.label.endswith("/rig") else
+                                             2 if p.label == "recorder" else 1))
+    codes = {}
+    for p in order:
+        codes[p.label] = p.stop()
+    return [codes[p.label] for p in processes]

@@ -1,0 +1,136 @@
+"""The ``recorder`` node: subscribes to serialized messages and writes a rosbag2-style MCAP.
+
+Parameters: ``output_dir`` (the recording folder, created), ``topics`` and ``types`` (the
+topics to record with their types, subscribed at start-up), ``discover`` (also record topics
+that appear later, polled every 0.5 s). Messages are taken as raw CDR bytes and written
+unchanged, so what is received is what is written. On Ctrl-C/SIGTERM it takes what is still
+queued, then closes the file (summary, footer, ``metadata.yaml``).
+"""
+from __future__ import annotations
+
+import importlib
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+
+from nanopos_common.diagnostics import diagnostic_array
+from nanopos_common.entry import run_node
+from nanopos_common.params import declare_schema
+from nanopos_common.qos import DEFAULT, qos_for_topic
+from nanopos_common.schema import Parameter
+
+from .bag import BagWriter
+
+__all__ = ["Recorder", "main", "RECORDER_PARAMETERS"]
+
+
+RECORDER_PARAMETERS = (
+    Parameter("output_dir", "", "recording folder to create (must not exist or be empty)"),
+    Parameter("topics", [""], "fully qualified topics to record"),
+    Parameter("types", [""], "their types, pkg/msg/Type, same order as topics"),
+    Parameter("discover", False, "also record topics that appear later"),
+)
+_IGNORED = {"/rosout", "/parameter_events"}
+
+
+def _validate(values):
+    if not values["output_dir"]:
+        raise ValueError("recorder parameter output_dir: must name a folder, got ''")
+    if len(values["topics"]) != len(values["types"]):
+        raise ValueError(f"recorder parameter types: needs one type per topic, got "
+                         f"{len(values['types'])} types for {len(values['topics'])} topics")
+    for type_name in values["types"]:
+        _message_class(type_name)
+
+
+def _message_class(type_name: str):
+    parts = type_name.split("/")
+    if len(parts) != 3 or parts[1] != "msg":
+        raise ValueError(f"recorder parameter types: {type_name!r} is not pkg/msg/Type")
+    try:
+        return getattr(importlib.import_module(f"{parts[0]}.msg"), parts[2])
+    except (ImportError, AttributeError):
+        raise ValueError(f"recorder parameter types: {type_name!r} cannot be imported") from None
+
+
+class Recorder(Node):
+    def __init__(self):
+        super().__init__("recorder")
+        values = declare_schema(self, RECORDER_PARAMETERS, _validate,
+                                read_only=[p.name for p in RECORDER_PARAMETERS])
+        self.bag = BagWriter(values["output_dir"])
+        self.discover = values["discover"]
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", DEFAULT)
+        self._recorded = {}
+        for topic, type_name in zip(values["topics"], values["types"]):
+            self._record(topic, type_name)
+        self.executor_ = SingleThreadedExecutor()
+        self.executor_.add_node(self)
+        self.get_logger().info(f"recording {len(self._recorded)} topics to {self.bag.path}")
+
+    def _record(self, topic: str, type_name: str):
+        if topic in self._recorded or topic in _IGNORED:
+            return
+        qos = qos_for_topic(topic)
+        self.bag.add_topic(topic, type_name, _qos_yaml(qos))
+
+        def on_message(data: bytes, topic=topic):
+            self.bag.write(topic, data, self.get_clock().now().nanoseconds)
+
+        self._recorded[topic] = self.create_subscription(
+            _message_class(type_name), topic, on_message, qos, raw=True)
+
+    def _discover(self):
+        for topic, types in self.get_topic_names_and_types():
+            if topic not in self._recorded and topic not in _IGNORED and len(types) == 1:
+                self._record(topic, types[0])
+
+    def _publish_diagnostics(self):
+        counts = {t.name: t.count for t in self.bag.topics.values()}
+        self.diagnostics_pub.publish(diagnostic_array(
+            self.get_clock().now().to_msg(), "recorder",
+            {"messages_written": self.bag.message_count, **counts}, message=str(self.bag.path)))
+
+    def spin(self):
+        last_poll = last_diagnostics = 0.0
+        while True:
+            self.executor_.spin_once(timeout_sec=0.1)
+            now = time.monotonic()
+            if self.discover and now - last_poll > 0.5:
+                self._discover()
+                last_poll = now
+            if now - last_diagnostics > 1.0:
+                self._publish_diagnostics()
+                last_diagnostics = now
+
+    def close(self):
+        """Take what is still queued (until 0.3 s pass with nothing new), then finish the file."""
+        quiet_since = time.monotonic()
+        written = self.bag.message_count
+        while time.monotonic() - quiet_since < 0.3:
+            self.executor_.spin_once(timeout_sec=0.05)
+            if self.bag.message_count != written:
+                written = self.bag.message_count
+                quiet_since = time.monotonic()
+        self.bag.close()
+        self.get_logger().info(f"recording closed: {written} messages in {self.bag.path}")
+
+
+def _qos_yaml(qos) -> str:
+    """rosbag2's ``offered_qos_profiles`` text for one profile."""
+    return (f"- history: {int(qos.history)}\n  depth: {qos.depth}\n"
+            f"  reliability: {int(qos.reliability)}\n  durability: {int(qos.durability)}\n"
+            "  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n"
+            "  lifespan:\n    sec: 2147483647\n    nsec: 4294967295\n"
+            "  liveliness: 1\n  liveliness_lease_duration:\n    sec: 2147483647\n"
+            "    nsec: 4294967295\n  avoid_ros_namespace_conventions: false\n")
+
+
+def main(args=None):
+    raise SystemExit(run_node(Recorder, args))
+
+
+if __name__ == "__main__":
+    main()

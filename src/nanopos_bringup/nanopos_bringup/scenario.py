@@ -1,0 +1,196 @@
+"""Scenario files (``config/scenarios/*.yaml``): what a run is, turned into per-node parameters.
+
+A scenario names a duration, a seed, the pacing and one or more axes. Each axis has a ``rig``
+section (stage, rates, DAQ chain, reference, payload events, initial control law) and optional
+sections for the nodes that run beside it. Unknown keys are errors naming the key's full path;
+every value is validated by the schema of the node that takes it, so a scenario that loads is
+one every node accepts.
+
+Layout::
+
+    description: text
+    duration_s: 0.3            # simulated seconds
+    seed: 1
+    pacing: lockstep           # lockstep | realtime | fast
+    record: true               # record every topic of the graph
+    axes:
+      x:                       # the namespace /x
+        rig:
+          plant: seed000_x     # a preset of config/plants, or a list of {frequency_hz, zeta, sigma}
+          sample_rate_hz: 30000
+          block_size: 30
+          daq: {dac_bits: 16, sensor_noise_std_v: 1e-4, ...}   # the rig's DAQ parameters
+          reference: {kind: step, amplitude_v: 0.2}
+          events: [{time_s: 0.1, first_mode_frequency_hz: 505}]
+          scheme: open_loop
+          tuning: {k_ff: 1.0}
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import pathlib
+from typing import Any, Mapping
+
+import yaml
+
+from nanopos_plant.presets import config_dir
+from nanopos_plant.rig_settings import PACING_MODES, RigSettings, rig_settings
+
+__all__ = ["NodeLaunch", "Scenario", "load_scenario", "scenario_from_mapping", "GRAPH_TOPICS"]
+
+_TOP_KEYS = {"description", "duration_s", "seed", "pacing", "record", "axes"}
+_RIG_KEYS = {"plant", "sample_rate_hz", "block_size", "daq", "reference", "events",
+             "identification_std_v", "scheme", "tuning", "lockstep_timeout_s"}
+_DAQ_KEYS = {"dac_bits", "dac_min_v", "dac_max_v", "adc_bits", "adc_min_v", "adc_max_v",
+             "amplifier_gain", "amplifier_limit_v", "sensor_gain_v_per_unit",
+             "sensor_noise_std_v", "reconstruction_cutoff_hz", "anti_aliasing_cutoff_hz"}
+# The axis sections a scenario may hold besides ``rig``, with the node each one starts:
+# (package, executable, the rig's lockstep peer name, whether it subscribes to sensor).
+NODE_SECTIONS: dict[str, tuple[str, str, str, bool]] = {}
+
+# Topics of one axis and their types, relative to the axis namespace.
+GRAPH_TOPICS = {
+    "sensor": "nanopos_interfaces/msg/SensorBlock",
+    "truth": "nanopos_interfaces/msg/ModalParameters",
+    "estimate": "nanopos_interfaces/msg/ParameterEstimate",
+    "tuning": "nanopos_interfaces/msg/ControllerTuning",
+    "mode": "nanopos_interfaces/msg/SupervisorMode",
+    "diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class NodeLaunch:
+    """One process of the run: ``package``'s ``executable`` as ``namespace/name``."""
+
+    package: str
+    executable: str
+    name: str
+    namespace: str
+    parameters: Mapping[str, Any]
+
+
+@dataclasses.dataclass(frozen=True)
+class Scenario:
+    name: str
+    description: str
+    duration_s: float
+    record: bool
+    rigs: Mapping[str, RigSettings]   # by namespace
+    nodes: tuple[NodeLaunch, ...]     # rigs last: they start once their peers are up
+
+    def record_topics(self) -> dict[str, str]:
+        """Every topic of the graph with its type, fully qualified."""
+        topics = {"/clock": "rosgraph_msgs/msg/Clock"}
+        for namespace in self.rigs:
+            topics.update({f"{namespace}/{t}": ty for t, ty in GRAPH_TOPICS.items()})
+        return topics
+
+
+def _unknown(mapping: Mapping, allowed, path: str):
+    if not isinstance(mapping, Mapping):
+        raise ValueError(f"{path}: must be a mapping, got {mapping!r}")
+    extra = sorted(set(mapping) - set(allowed))
+    if extra:
+        where = f"{path}.{extra[0]}" if path else extra[0]
+        raise ValueError(f"{where}: unknown key (allowed: {', '.join(sorted(allowed))})")
+
+
+def _rig_parameters(rig: Mapping, path: str) -> dict[str, Any]:
+    _unknown(rig, _RIG_KEYS, path)
+    params: dict[str, Any] = {}
+    plant = rig.get("plant", "seed000_x")
+    if isinstance(plant, str):
+        params["plant_preset"] = plant
+    elif isinstance(plant, list):
+        params["plant_preset"] = ""
+        for i, mode in enumerate(plant, start=1):
+            _unknown(mode, {"frequency_hz", "zeta", "sigma"}, f"{path}.plant[{i}]")
+        for key in ("frequency_hz", "zeta", "sigma"):
+            params[f"mode_{key}"] = [m.get(key) for m in plant]
+    else:
+        raise ValueError(f"{path}.plant: must be a preset name or a list of modes, got {plant!r}")
+    for key in ("sample_rate_hz", "block_size", "identification_std_v", "scheme",
+                "lockstep_timeout_s"):
+        if key in rig:
+            params[key] = rig[key]
+    daq = rig.get("daq", {})
+    _unknown(daq, _DAQ_KEYS, f"{path}.daq")
+    params.update(daq)
+    if "reference" in rig:
+        params["reference"] = json.dumps(rig["reference"])
+    if "events" in rig:
+        params["events"] = json.dumps(rig["events"])
+    tuning = rig.get("tuning", {})
+    if not isinstance(tuning, Mapping):
+        raise ValueError(f"{path}.tuning: must be a mapping of gain names to values")
+    if tuning:
+        params["tuning_names"] = list(tuning)
+        params["tuning_values"] = list(tuning.values())
+    return params
+
+
+def scenario_from_mapping(data: Mapping, name: str = "scenario") -> Scenario:
+    """Validate a parsed scenario and derive every node's parameters."""
+    if not isinstance(data, Mapping) or not data:
+        raise ValueError(f"scenario {name}: empty or not a mapping")
+    _unknown(data, _TOP_KEYS, "")
+    duration_s = data.get("duration_s", 0.3)
+    if isinstance(duration_s, bool) or not isinstance(duration_s, (int, float)) \
+            or not 0 < duration_s < 1e6:
+        raise ValueError(f"duration_s: must be a number > 0, got {duration_s!r}")
+    seed = data.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"seed: must be an integer >= 0, got {seed!r}")
+    pacing = data.get("pacing", "lockstep")
+    if pacing not in PACING_MODES:
+        raise ValueError(f"pacing: must be one of {', '.join(PACING_MODES)}, got {pacing!r}")
+    record = data.get("record", True)
+    if not isinstance(record, bool):
+        raise ValueError(f"record: must be true or false, got {record!r}")
+    axes = data.get("axes")
+    if not isinstance(axes, Mapping) or not axes:
+        raise ValueError("axes: a scenario needs at least one axis, e.g. axes: {x: {rig: {}}}")
+    rigs: dict[str, RigSettings] = {}
+    peers_nodes: list[NodeLaunch] = []
+    rig_nodes: list[NodeLaunch] = []
+    for index, (axis, sections) in enumerate(axes.items()):
+        path = f"axes.{axis}"
+        if not isinstance(axis, str) or not axis.isidentifier():
+            raise ValueError(f"{path}: axis names must be identifiers (they become namespaces)")
+        _unknown(sections, {"rig", *NODE_SECTIONS}, path)
+        namespace = f"/{axis}"
+        rig_params = _rig_parameters(sections.get("rig", {}), f"{path}.rig")
+        peers, sensor_readers = [], 1 if record else 0
+        for section, (package, executable, peer, reads_sensor) in NODE_SECTIONS.items():
+            if section in sections:
+                peers.append(peer)
+                sensor_readers += reads_sensor
+        rig_params.update(duration_s=float(duration_s), seed=seed + index, pacing=pacing,
+                          lockstep_peers=peers or [""], wait_for_subscribers=sensor_readers)
+        try:
+            rigs[namespace] = rig_settings(rig_params)
+        except ValueError as err:
+            raise ValueError(f"{path}.rig: {err}") from None
+        rig_nodes.append(NodeLaunch("nanopos_plant", "rig", "rig", namespace, rig_params))
+    return Scenario(name, str(data.get("description", "")), float(duration_s), record, rigs,
+                    tuple(peers_nodes + rig_nodes))
+
+
+def load_scenario(path_or_name: str | pathlib.Path) -> Scenario:
+    """A scenario from a YAML path, or a name in ``config/scenarios``."""
+    path = pathlib.Path(path_or_name)
+    if not path.suffix:
+        path = config_dir() / "scenarios" / f"{path_or_name}.yaml"
+    if not path.is_file():
+        raise ValueError(f"scenario {path_or_name!s}: no such file {path}")
+    text = path.read_text()
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark else ""
+        raise ValueError(f"scenario {path.name}: invalid YAML{where}: "
+                         f"{getattr(err, 'problem', err)}") from None
+    return scenario_from_mapping(data, path.stem)

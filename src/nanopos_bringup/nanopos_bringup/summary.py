@@ -1,0 +1,163 @@
+"""What a run did, read back from its recording: blocks, timing, truth, estimates, tunings,
+tracking errors. The launcher prints it; ``nanopos report`` builds on it."""
+from __future__ import annotations
+
+import dataclasses
+import math
+import pathlib
+from typing import Mapping
+
+import numpy as np
+
+from .bag import BagReader
+
+__all__ = ["AxisSummary", "RunSummary", "summarize", "read_axes"]
+
+
+@dataclasses.dataclass
+class AxisSummary:
+    namespace: str
+    blocks: int = 0
+    samples: int = 0
+    sample_time_s: float = 0.0
+    continuous: bool = True          # first_sample of each block follows the previous block
+    gaps: int = 0
+    truth: list = dataclasses.field(default_factory=list)        # (time_s, f1_hz, reason)
+    estimates_converged: list = dataclasses.field(default_factory=list)  # (time_s, f, zeta, sigma)
+    estimates_total: int = 0
+    tunings_accepted: int = 0
+    tunings_refused: list = dataclasses.field(default_factory=list)      # (time_s, reason)
+    tracking_rms_v: float = math.nan
+    tracking_max_v: float = math.nan
+    real_time_factor: float = math.nan
+    deadline_misses: int = 0
+
+    @property
+    def duration_s(self) -> float:
+        return self.samples * self.sample_time_s
+
+
+@dataclasses.dataclass
+class RunSummary:
+    scenario: str
+    run_dir: pathlib.Path
+    bag_dir: pathlib.Path | None
+    wall_s: float
+    axes: dict
+    messages: dict               # topic -> count in the recording
+    recording_complete: bool
+    exit_codes: dict
+    interrupted: bool = False
+    problems: list = dataclasses.field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems and all(a.continuous for a in self.axes.values())
+
+    def format(self) -> str:
+        lines = [f"scenario {self.scenario}: {'interrupted' if self.interrupted else 'finished'}"
+                 f" in {self.wall_s:.1f} s wall"]
+        for axis in self.axes.values():
+            lines.append(
+                f"  {axis.namespace}: {axis.blocks} blocks, {axis.duration_s:.3f} s simulated, "
+                f"real-time factor {axis.real_time_factor:.2f}, sample continuity "
+                f"{'ok' if axis.continuous else f'BROKEN ({axis.gaps} gaps)'}"
+                + (f", {axis.deadline_misses} deadline misses" if axis.deadline_misses else ""))
+            for time_s, f1_hz, reason in axis.truth:
+                lines.append(f"    truth  t={time_s:.4f} s  f1 {f1_hz:.1f} Hz  ({reason})")
+            lines.append(f"    estimates: {len(axis.estimates_converged)} converged of "
+                         f"{axis.estimates_total} published")
+            for time_s, f_hz, zeta, sigma, err in axis.estimates_converged[:3] + (
+                    axis.estimates_converged[-2:] if len(axis.estimates_converged) > 3 else []):
+                lines.append(f"      t={time_s:.4f} s  f1 {f_hz:.1f} Hz ({err:+.2f} % vs truth)"
+                             f"  zeta {zeta:.4f}  sigma {sigma:.0f}")
+            lines.append(f"    tunings: {axis.tunings_accepted} accepted, "
+                         f"{len(axis.tunings_refused)} refused")
+            for time_s, reason in axis.tunings_refused[:3]:
+                lines.append(f"      refused t={time_s:.4f} s: {reason}")
+            lines.append(f"    tracking error y - r: RMS {axis.tracking_rms_v * 1e3:.3f} mV, "
+                         f"max |e| {axis.tracking_max_v * 1e3:.3f} mV")
+        if self.bag_dir is not None:
+            lines.append(f"  recording: {self.bag_dir} ({sum(self.messages.values())} messages"
+                         f"{'' if self.recording_complete else ', INCOMPLETE'})")
+        for problem in self.problems:
+            lines.append(f"  problem: {problem}")
+        return "\n".join(lines)
+
+
+def read_axes(bag_dir: pathlib.Path):
+    """Per-axis summaries and per-topic counts of a recording; also whether it was complete."""
+    reader = BagReader(bag_dir)
+    axes: dict[str, AxisSummary] = {}
+    counts: dict[str, int] = {}
+    errors: dict[str, list] = {}
+    truth_f1: dict[str, list] = {}
+    for topic, type_name, log_ns, msg in reader.messages():
+        counts[topic] = counts.get(topic, 0) + 1
+        namespace = topic.rsplit("/", 1)[0] or "/"
+        leaf = topic.rsplit("/", 1)[1]
+        if namespace == "" or leaf == "clock":
+            continue
+        axis = axes.setdefault(namespace, AxisSummary(namespace))
+        if leaf == "sensor":
+            expected = axis.samples
+            if axis.blocks and msg.first_sample != expected:
+                axis.continuous = False
+                axis.gaps += 1
+            axis.blocks += 1
+            axis.samples = msg.first_sample + len(msg.sensor_v)
+            axis.sample_time_s = msg.sample_time_s
+            errors.setdefault(namespace, []).append(
+                np.asarray(msg.sensor_v) - np.asarray(msg.reference))
+        elif leaf == "truth":
+            f1_hz = msg.omega_n_rad_s[0] / (2 * math.pi)
+            time_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            axis.truth.append((time_s, f1_hz, msg.reason))
+            truth_f1.setdefault(namespace, []).append((time_s, f1_hz))
+        elif leaf == "estimate":
+            axis.estimates_total += 1
+            if msg.converged:
+                time_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+                f_hz = msg.omega_n_rad_s / (2 * math.pi)
+                true_hz = [f for t, f in truth_f1.get(namespace, []) if t <= time_s]
+                err = 100 * (f_hz / true_hz[-1] - 1) if true_hz else math.nan
+                axis.estimates_converged.append((time_s, f_hz, msg.zeta, msg.sigma, err))
+        elif leaf == "tuning":
+            if msg.accepted:
+                axis.tunings_accepted += 1
+            else:
+                time_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+                axis.tunings_refused.append((time_s, msg.reason))
+        elif leaf == "diagnostics":
+            for status in msg.status:
+                values = {kv.key: kv.value for kv in status.values}
+                if status.name.endswith("/rig") and "real_time_factor" in values:
+                    axis.real_time_factor = float(values["real_time_factor"])
+                    axis.deadline_misses = int(values.get("deadline_misses", 0))
+    for namespace, chunks in errors.items():
+        e = np.concatenate(chunks)
+        axes[namespace].tracking_rms_v = float(np.sqrt(np.mean(e**2)))
+        axes[namespace].tracking_max_v = float(np.max(np.abs(e)))
+    return axes, counts, reader
+
+
+def summarize(run_dir: pathlib.Path, bag_dir: pathlib.Path | None, scenario, wall_s: float, *,
+              exit_codes: Mapping[str, int], interrupted: bool = False) -> RunSummary:
+    problems = []
+    axes, counts, complete = {}, {}, True
+    if bag_dir is not None:
+        try:
+            axes, counts, reader = read_axes(bag_dir)
+            complete = reader.complete
+            if not complete:
+                problems.append(reader.problem)
+        except ValueError as err:
+            problems.append(str(err))
+            complete = False
+        for namespace, rig in scenario.rigs.items():
+            expected = rig.total_blocks
+            got = axes.get(namespace, AxisSummary(namespace)).blocks
+            if expected and got != expected and not interrupted:
+                problems.append(f"{namespace}: recorded {got} of {expected} blocks")
+    return RunSummary(scenario.name, pathlib.Path(run_dir), bag_dir, wall_s, axes, counts,
+                      complete, dict(exit_codes), interrupted, problems)

@@ -1,0 +1,1 @@
+"""nanopos_common: ROS-side helpers shared by every nanopos node."""

@@ -1,0 +1,45 @@
+"""The ``main`` every nanopos node shares: init, build, run, exit quietly on Ctrl-C/SIGTERM."""
+from __future__ import annotations
+
+import signal
+import sys
+from typing import Callable
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.signals import SignalHandlerOptions
+
+__all__ = ["run_node"]
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def run_node(build: Callable[[], object], args=None) -> int:
+    """Run a node: ``build()`` returns a node with ``spin()``; ``close()`` is called if present.
+
+    A ``ValueError`` while building (invalid parameters) is printed as one line and exits 2.
+    SIGTERM is handled like Ctrl-C so that nodes finish their work (a recorder its file).
+    """
+    # rclpy's own handler would shut the context down at once; ours lets close() still spin
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
+    node = None
+    try:
+        node = build()
+        node.spin()
+        return 0
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 0
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if close is not None:
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown()

@@ -1,0 +1,74 @@
+"""The rig's interface to the control laws: one compiled dispatch and a registry.
+
+A law is a pair of float64 arrays, ``params`` (the tuning, swapped atomically at block
+boundaries) and ``state`` (integrators and filter memories, carried over), and a compiled
+``step(params, state, r, y) -> u`` that the rig's sample loop calls once per sample with the
+reference and the ADC reading. ``control_step`` dispatches on the law's integer id so that the
+loop compiles once for every law.
+"""
+from __future__ import annotations
+
+import dataclasses
+from typing import Callable
+
+import numpy as np
+
+from . import open_loop
+from .jit import jit
+
+__all__ = ["ControlLaw", "LAWS", "get_law", "control_step"]
+
+OPEN_LOOP_ID = 0
+
+
+@jit
+def control_step(law_id, params, state, r, y):
+    """``u`` for one sample of law ``law_id``."""
+    if law_id == OPEN_LOOP_ID:
+        return open_loop.step(params, state, r, y)
+    return np.nan
+
+
+def _keep_state(old_params, new_params, state):
+    return state
+
+
+@dataclasses.dataclass(frozen=True)
+class ControlLaw:
+    """What the rig needs to know of a law to run and retune it.
+
+    ``bumpless`` maps ``(old_params, new_params, state)`` to the state the new tuning starts
+    from so that ``u`` does not jump at the swap.
+    """
+
+    name: str
+    law_id: int
+    param_names: tuple[str, ...]
+    state_size: int
+    default_params: Callable[[], np.ndarray]
+    bumpless: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] = _keep_state
+
+    def params_from(self, names, values) -> np.ndarray:
+        """Order a tuning's ``names``/``values`` as this law's parameter vector."""
+        given = dict(zip(names, values))
+        missing = [n for n in self.param_names if n not in given]
+        extra = sorted(set(given) - set(self.param_names))
+        if missing or extra:
+            raise ValueError(f"tuning for {self.name}: missing {missing}, unknown {extra}")
+        params = np.array([float(given[n]) for n in self.param_names])
+        if not np.all(np.isfinite(params)):
+            raise ValueError(f"tuning for {self.name}: non-finite gain in {dict(given)}")
+        return params
+
+
+LAWS = {
+    "open_loop": ControlLaw("open_loop", OPEN_LOOP_ID, open_loop.PARAM_NAMES,
+                            open_loop.STATE_SIZE, open_loop.default_params),
+}
+
+
+def get_law(name: str) -> ControlLaw:
+    try:
+        return LAWS[name]
+    except KeyError:
+        raise ValueError(f"scheme must be one of {sorted(LAWS)}, got {name!r}") from None

@@ -1,0 +1,1 @@
+"""nanopos_estimator: online parameter estimation (algebraic estimator, RLS family)."""

@@ -1,0 +1,1 @@
+"""nanopos_plant: the emulated stage, its DAQ chain, references and the rig's sample loop."""

@@ -1,0 +1,267 @@
+"""The ``rig`` node: the lab's real-time target, publishing the sample loop block by block.
+
+It owns the sample loop (``sample_loop.SampleLoop``) and never waits on ROS inside a block.
+Between blocks it publishes ``sensor``, ``truth`` (on change) and ``/clock``, applies the tunings
+and modes that arrived, and paces itself (DESIGN.md, Pacing):
+
+- ``lockstep``: after block k it waits until each peer in ``lockstep_peers`` has answered block
+  k (the controller only when estimate k converged). A peer silent for ``lockstep_timeout_s`` is
+  reported and no longer waited for until it answers again.
+- ``realtime``: block k goes out at ``t0 + (k + 1) * block length``; a block finished after its
+  deadline is a deadline miss, counted and published in diagnostics.
+- ``fast``: free running.
+"""
+from __future__ import annotations
+
+import array
+import time
+
+import numpy as np
+import rclpy
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+
+from nanopos_common.diagnostics import diagnostic_array
+from nanopos_common.entry import run_node
+from nanopos_common.params import declare_schema, parameter_values
+from nanopos_common.qos import BLOCKS, DEFAULT, EVENTS, LATCHED
+from nanopos_controller.kernels import get_law
+from nanopos_interfaces.msg import (ControllerTuning, ModalParameters, ParameterEstimate,
+                                    SensorBlock, SupervisorMode)
+
+from .rig_settings import RIG_PARAMETERS, RUNTIME_PARAMETERS, build_loop, rig_settings
+
+__all__ = ["Rig", "main"]
+
+
+def _stamp(time_s: float) -> Time:
+    nanoseconds = int(round(time_s * 1e9))
+    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+
+
+def _doubles(values: np.ndarray) -> array.array:
+    out = array.array("d")
+    out.frombytes(np.ascontiguousarray(values, dtype=np.float64).tobytes())
+    return out
+
+
+class _Peer:
+    """What the rig knows of one lockstep peer: the last block it answered and whether it is
+    considered present."""
+
+    def __init__(self, name: str):
+        self.name = name
+        self.last_block = -1
+        self.present = True
+        self.timeouts = 0
+
+
+class Rig(Node):
+    def __init__(self):
+        super().__init__("rig")
+        values = declare_schema(self, RIG_PARAMETERS, rig_settings,
+                                read_only=[p.name for p in RIG_PARAMETERS
+                                           if p.name not in RUNTIME_PARAMETERS])
+        self.settings = rig_settings(values)
+        self.loop = build_loop(self.settings)
+        self.sensor_pub = self.create_publisher(SensorBlock, "sensor", BLOCKS)
+        self.truth_pub = self.create_publisher(ModalParameters, "truth", LATCHED)
+        self.clock_pub = self.create_publisher(Clock, "/clock", DEFAULT)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, "diagnostics", DEFAULT)
+        self.peers = {name: _Peer(name) for name in ("estimator", "supervisor", "controller")}
+        self.converged_blocks: set[int] = set()
+        self.create_subscription(ParameterEstimate, "estimate", self._on_estimate, EVENTS)
+        self.create_subscription(SupervisorMode, "mode", self._on_mode, LATCHED)
+        self.create_subscription(ControllerTuning, "tuning", self._on_tuning, LATCHED)
+        self.executor_ = SingleThreadedExecutor()
+        self.executor_.add_node(self)
+        self.counts = {"blocks_published": 0, "tunings_applied": 0, "tunings_refused": 0,
+                       "mode_changes": 0, "deadline_misses": 0, "peer_timeouts": 0}
+        self.lockstep_wait_s = 0.0
+        self.started_wall_s = 0.0
+        self.last_diagnostics_wall_s = 0.0
+        self.get_logger().info(
+            f"rig: {self.settings.plant.n_modes}-mode plant, "
+            f"{1 / self.settings.sample_time_s:g} Hz, blocks of {self.settings.block_size}, "
+            f"{self.settings.pacing} pacing, scheme {self.loop.scheme}")
+
+    # --- answers from the peers -------------------------------------------------------------
+    def _on_estimate(self, msg: ParameterEstimate):
+        self._answered("estimator", msg.block)
+        if msg.converged:
+            self.converged_blocks.add(msg.block)
+
+    def _on_mode(self, msg: SupervisorMode):
+        self._answered("supervisor", msg.block)
+        if msg.mode != self.loop.mode:
+            try:
+                self.loop.request_mode(msg.mode, msg.identification_std_v)
+            except ValueError as err:
+                self.get_logger().warning(f"mode refused: {err}")
+                return
+            self.counts["mode_changes"] += 1
+
+    def _on_tuning(self, msg: ControllerTuning):
+        self._answered("controller", msg.block)
+        if not msg.accepted:
+            return
+        try:
+            law = get_law(msg.scheme)
+            self.loop.request_tuning(msg.scheme, law.params_from(msg.names, msg.values))
+        except ValueError as err:
+            self.counts["tunings_refused"] += 1
+            self.get_logger().warning(f"tuning refused by the rig: {err}")
+            return
+        self.counts["tunings_applied"] += 1
+
+    def _answered(self, peer_name: str, block: int):
+        peer = self.peers[peer_name]
+        peer.last_block = max(peer.last_block, block)
+        if not peer.present:
+            peer.present = True
+            self.get_logger().info(f"lockstep peer {peer_name} is back (block {block})")
+
+    # --- the run ----------------------------------------------------------------------------
+    def _lockstep_peers(self):
+        return [self.peers[name] for name in
+                parameter_values(self, RIG_PARAMETERS)["lockstep_peers"] if name]
+
+    def _waiting_for(self, block: int):
+        pending = []
+        for peer in self._lockstep_peers():
+            if not peer.present or peer.last_block >= block:
+                continue
+            if peer.name == "controller" and block not in self.converged_blocks:
+                continue
+            pending.append(peer)
+        return pending
+
+    def _wait_for_peers(self, block: int):
+        timeout_s = self.get_parameter("lockstep_timeout_s").value
+        start = time.perf_counter()
+        while True:
+            # the controller's need depends on the estimate: let both arrive first
+            pending = self._waiting_for(block)
+            if not pending:
+                break
+            if time.perf_counter() - start > timeout_s:
+                for peer in pending:
+                    peer.present = False
+                    peer.timeouts += 1
+                    self.counts["peer_timeouts"] += 1
+                    self.get_logger().warning(
+                        f"lockstep peer {peer.name} silent for {timeout_s:g} s at block {block}; "
+                        "running on without it until it answers again")
+                break
+            self.executor_.spin_once(timeout_sec=0.0005)
+        self.lockstep_wait_s += time.perf_counter() - start
+        self.converged_blocks.discard(block - 1)
+
+    def _wait_for_start(self):
+        wanted = self.get_parameter("wait_for_subscribers").value
+        timeout_s = self.get_parameter("startup_timeout_s").value
+        start = time.perf_counter()
+        topics = {"estimator": "estimate", "supervisor": "mode", "controller": "tuning"}
+        while time.perf_counter() - start < timeout_s:
+            missing_peers = [p.name for p in self._lockstep_peers()
+                             if self.count_publishers(self.resolve_topic_name(topics[p.name])) == 0]
+            if self.sensor_pub.get_subscription_count() >= wanted and not missing_peers:
+                return
+            self.executor_.spin_once(timeout_sec=0.01)
+        self.get_logger().warning(
+            f"started without all subscribers/peers after {timeout_s:g} s: "
+            f"{self.sensor_pub.get_subscription_count()}/{wanted} sensor subscribers")
+
+    def _publish_truth(self, change):
+        omega, zeta, sigma = change.plant.arrays()
+        msg = ModalParameters(first_sample=change.first_sample, omega_n_rad_s=_doubles(omega),
+                              zeta=_doubles(zeta), sigma=_doubles(sigma),
+                              static_gain=change.plant.static_gain, reason=change.reason)
+        msg.header.stamp = _stamp(change.first_sample * self.loop.sample_time_s)
+        msg.header.frame_id = self.get_namespace()
+        self.truth_pub.publish(msg)
+
+    def _publish_block(self, block):
+        t_first_s = block.first_sample * self.loop.sample_time_s
+        self.clock_pub.publish(Clock(clock=_stamp(t_first_s)))
+        for change in block.plant_changes:
+            self._publish_truth(change)
+        msg = SensorBlock(block=block.index, first_sample=block.first_sample,
+                          sample_time_s=self.loop.sample_time_s, mode=block.mode,
+                          scheme=block.scheme, reference=_doubles(block.reference),
+                          actuator_v=_doubles(block.actuator_v), sensor_v=_doubles(block.sensor_v))
+        msg.header.stamp = _stamp(t_first_s)
+        self.sensor_pub.publish(msg)
+        self.counts["blocks_published"] += 1
+
+    def _publish_diagnostics(self, final: bool = False):
+        now = time.perf_counter()
+        if not final and now - self.last_diagnostics_wall_s < 1.0:
+            return
+        self.last_diagnostics_wall_s = now
+        sim_s = self.loop.sample_index * self.loop.sample_time_s
+        wall_s = max(now - self.started_wall_s, 1e-9)
+        values = dict(self.counts, sim_time_s=f"{sim_s:.6f}", wall_time_s=f"{wall_s:.3f}",
+                      real_time_factor=f"{sim_s / wall_s:.3f}",
+                      lockstep_wait_s=f"{self.lockstep_wait_s:.3f}",
+                      absent_peers=",".join(p.name for p in self._lockstep_peers()
+                                            if not p.present),
+                      finished=str(final).lower())
+        total = self.settings.total_blocks
+        self.get_logger().info(
+            f"progress: block {self.counts['blocks_published']}"
+            + (f"/{total} ({100 * self.counts['blocks_published'] / total:.0f} %)" if total else "")
+            + f", {sim_s:.3f} s simulated, real-time factor {sim_s / wall_s:.2f}")
+        level = DiagnosticStatus.WARN if self.counts["deadline_misses"] else DiagnosticStatus.OK
+        self.diagnostics_pub.publish(diagnostic_array(
+            _stamp(sim_s), f"{self.get_namespace().rstrip('/')}/rig",
+            values, level=level, message="finished" if final else "running"))
+
+    def spin(self):
+        total = self.settings.total_blocks
+        block_s = self.settings.block_size * self.loop.sample_time_s
+        self._wait_for_start()
+        self._publish_truth(self.loop.plant_changes[0])
+        self.started_wall_s = time.perf_counter()
+        k = 0
+        while rclpy.ok() and (total == 0 or k < total):
+            block = self.loop.run_block(self.settings.block_size)
+            pacing = self.get_parameter("pacing").value
+            if pacing == "realtime":
+                deadline = self.started_wall_s + (k + 1) * block_s
+                lateness = time.perf_counter() - deadline
+                if lateness > 0:
+                    self.counts["deadline_misses"] += 1
+                while time.perf_counter() < deadline:
+                    self.executor_.spin_once(timeout_sec=max(0.0, deadline - time.perf_counter()))
+            self._publish_block(block)
+            if pacing == "lockstep":
+                self._wait_for_peers(block.index)
+            else:
+                self.executor_.spin_once(timeout_sec=0.0)
+            self._publish_diagnostics()
+            k += 1
+        self.clock_pub.publish(Clock(clock=_stamp(self.loop.sample_index
+                                                  * self.loop.sample_time_s)))
+        self._publish_diagnostics(final=True)
+        self.get_logger().info(
+            f"rig finished: {self.counts['blocks_published']} blocks, "
+            f"{self.loop.sample_index * self.loop.sample_time_s:.3f} s simulated")
+
+    def close(self):
+        """Give reliable subscribers the chance to take everything before the process ends."""
+        from rclpy.duration import Duration
+
+        for publisher in (self.sensor_pub, self.truth_pub, self.diagnostics_pub):
+            publisher.wait_for_all_acked(Duration(seconds=5.0))
+
+
+def main(args=None):
+    raise SystemExit(run_node(Rig, args))
+
+
+if __name__ == "__main__":
+    main()

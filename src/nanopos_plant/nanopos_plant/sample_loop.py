@@ -1,0 +1,298 @@
+"""The rig's sample loop: stage, DAQ chain and control law stepped sample by sample.
+
+The linear chain from the DAC output to the ADC input (reconstruction filter, amplifier gain,
+modal stage, sensor gain, anti-aliasing filter) is discretised exactly for the zero-order-held
+DAC voltage and a zero-order-held sensor noise sample. The nonlinear parts (converter clipping
+and quantisation, the amplifier limit) and the control law run per sample inside one compiled
+function (numba), so a block never waits on Python or ROS. Per sample ``k``::
+
+    y_k = ADC(C x_k + D_n n_k)
+    u_k = DAC(law(r_k + r2_k, y_k))   (clipped to the amplifier's input limit too)
+    x_{k+1} = A_d x_k + B_u u_k + B_n n_k
+
+with ``n`` the sensor noise and ``r2`` the Gaussian identification noise (zero unless asked for).
+Tunings, law changes, mode changes and identification-noise levels are requested between
+blocks and take effect at the next block boundary; payload events take effect at their own
+sample. In open-loop identification (seed 001, POEDM) the loop runs ``u = r + r2``; the
+closed-loop law, its tuning and its state are set aside meanwhile and resume unchanged on the
+switch back (a tuning that arrives meanwhile is applied to the set-aside law).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import scipy.linalg
+
+from nanopos_controller.jit import jit
+from nanopos_controller.kernels import ControlLaw, control_step, get_law
+
+from .daq import DaqChain, butterworth2_state_space
+from .modal import ModalPlant
+from .reference import Reference
+
+__all__ = ["DiscreteChain", "discretise_chain", "SampleLoop", "Block", "PlantChange",
+           "CLOSED_LOOP", "OPEN_LOOP_IDENTIFICATION"]
+
+# Operating modes, the values of nanopos_interfaces/SupervisorMode.
+CLOSED_LOOP = 0
+OPEN_LOOP_IDENTIFICATION = 1
+
+
+@dataclasses.dataclass(frozen=True)
+class DiscreteChain:
+    """``x+ = a x + b_u u + b_n n``, ``y = c x + d_n n`` at one sample time."""
+
+    a: np.ndarray
+    b_u: np.ndarray
+    b_n: np.ndarray
+    c: np.ndarray
+    d_n: float
+
+
+def _continuous_chain(plant: ModalPlant, daq: DaqChain):
+    """Continuous ``(A, B, C, D)`` with inputs ``[u_dac, noise]``; state ``[W_rc, G, W_aa]``."""
+    blocks_a, b_list = [], []
+    a_g, b_g, c_g = plant.state_space()
+    n_rc = 2 if daq.reconstruction_cutoff_hz > 0 else 0
+    n_aa = 2 if daq.anti_aliasing_cutoff_hz > 0 else 0
+    n_g = a_g.shape[0]
+    n = n_rc + n_g + n_aa
+    a = np.zeros((n, n))
+    b = np.zeros((n, 2))
+    c = np.zeros((1, n))
+    d = np.zeros((1, 2))
+    g = slice(n_rc, n_rc + n_g)
+    a[g, g] = a_g
+    if n_rc:
+        a_rc, b_rc, c_rc = butterworth2_state_space(daq.reconstruction_cutoff_hz)
+        a[:2, :2] = a_rc
+        b[:2, 0:1] = b_rc
+        a[g, :2] = daq.amplifier_gain * b_g @ c_rc
+    else:
+        b[g, 0:1] = daq.amplifier_gain * b_g
+    sensor = daq.sensor_gain_v_per_unit * c_g
+    if n_aa:
+        a_aa, b_aa, c_aa = butterworth2_state_space(daq.anti_aliasing_cutoff_hz)
+        aa = slice(n - 2, n)
+        a[aa, aa] = a_aa
+        a[aa, g] = b_aa @ sensor
+        b[aa, 1:2] = b_aa
+        c[:, aa] = c_aa
+    else:
+        c[:, g] = sensor
+        d[0, 1] = 1.0
+    return a, b, c, d
+
+
+def discretise_chain(plant: ModalPlant, daq: DaqChain, sample_time_s: float) -> DiscreteChain:
+    """Exact zero-order-hold discretisation (matrix exponential of the augmented system)."""
+    a, b, c, d = _continuous_chain(plant, daq)
+    n, m = a.shape[0], b.shape[1]
+    augmented = np.zeros((n + m, n + m))
+    augmented[:n, :n] = a
+    augmented[:n, n:] = b
+    phi = scipy.linalg.expm(augmented * sample_time_s)
+    a_d, b_d = phi[:n, :n], phi[:n, n:]
+    return DiscreteChain(np.ascontiguousarray(a_d), np.ascontiguousarray(b_d[:, 0]),
+                         np.ascontiguousarray(b_d[:, 1]), np.ascontiguousarray(c[0]),
+                         float(d[0, 1]))
+
+
+@jit
+def _quantise(value, lo, hi, step):
+    if value < lo:
+        value = lo
+    elif value > hi:
+        value = hi
+    if step > 0.0:
+        value = np.round(value / step) * step
+    return value
+
+
+@jit
+def _run_segment(a, b_u, b_n, c, d_n, x, law_id, params, state, reference, drive, noise,
+                 dac, amp_limit_v, adc, out_u, out_y):
+    """Step ``len(reference)`` samples in place; ``dac``/``adc`` are ``[lo, hi, step]``."""
+    n = x.shape[0]
+    x_next = np.empty(n)
+    for k in range(reference.shape[0]):
+        y_analog = d_n * noise[k]
+        for i in range(n):
+            y_analog += c[i] * x[i]
+        y = _quantise(y_analog, adc[0], adc[1], adc[2])
+        u = control_step(law_id, params, state, reference[k] + drive[k], y)
+        u = _quantise(u, dac[0], dac[1], dac[2])
+        if u > amp_limit_v:
+            u = amp_limit_v
+        elif u < -amp_limit_v:
+            u = -amp_limit_v
+        for i in range(n):
+            acc = b_u[i] * u + b_n[i] * noise[k]
+            for j in range(n):
+                acc += a[i, j] * x[j]
+            x_next[i] = acc
+        x[:] = x_next
+        out_u[k] = u
+        out_y[k] = y
+
+
+@dataclasses.dataclass(frozen=True)
+class PlantChange:
+    """The plant in force from ``first_sample`` on, and why."""
+
+    first_sample: int
+    plant: ModalPlant
+    reason: str
+
+
+@dataclasses.dataclass(frozen=True)
+class Block:
+    index: int
+    first_sample: int
+    mode: int
+    scheme: str
+    reference: np.ndarray
+    actuator_v: np.ndarray
+    sensor_v: np.ndarray
+    plant_changes: tuple[PlantChange, ...]
+
+
+class SampleLoop:
+    """The rig's real-time target: a plain object that a node (or a script) drives block by block.
+
+    ``events`` must be resolved (``payload.resolve_events``). ``seed`` seeds the sensor noise and
+    the identification noise (two independent streams); the streams are drawn in sample order, so
+    the block size does not change them.
+    """
+
+    def __init__(self, plant: ModalPlant, daq: DaqChain, sample_time_s: float,
+                 reference: Reference, *, events=(), seed: int = 0, scheme: str = "open_loop",
+                 tuning: np.ndarray | None = None, identification_std_v: float = 0.0):
+        if not (isinstance(sample_time_s, float) and math.isfinite(sample_time_s)
+                and sample_time_s > 0):
+            raise ValueError(f"sample_time_s must be a finite float > 0, got {sample_time_s!r}")
+        daq.check_sample_time(sample_time_s)
+        self.sample_time_s = sample_time_s
+        self.daq = daq
+        self.reference = reference
+        self.plant = plant
+        self._events = sorted(events, key=lambda e: e.time_s)
+        self._chain = discretise_chain(plant, daq, sample_time_s)
+        self._x = np.zeros(self._chain.a.shape[0])
+        self._dac = np.array([daq.dac.min_v, daq.dac.max_v, daq.dac.step_v])
+        self._adc = np.array([daq.adc.min_v, daq.adc.max_v, daq.adc.step_v])
+        noise_seed, drive_seed = np.random.SeedSequence(seed).spawn(2)
+        self._noise_rng = np.random.default_rng(noise_seed)
+        self._drive_rng = np.random.default_rng(drive_seed)
+        self._identification_std_v = float(identification_std_v)
+        self._law: ControlLaw = get_law(scheme)
+        self._params = self._law.default_params() if tuning is None else np.asarray(tuning, float)
+        self._state = np.zeros(self._law.state_size)
+        self._pending_law: tuple[ControlLaw, np.ndarray] | None = None
+        self._base_identification_std_v = float(identification_std_v)
+        self.mode = CLOSED_LOOP
+        self._pending_mode: tuple[int, float] | None = None
+        self._set_aside: tuple[ControlLaw, np.ndarray, np.ndarray] | None = None
+        self.sample_index = 0
+        self.block_index = 0
+        self.plant_changes = [PlantChange(0, plant, "initial")]
+
+    @property
+    def scheme(self) -> str:
+        return self._law.name
+
+    @property
+    def tuning(self) -> np.ndarray:
+        return self._params.copy()
+
+    @property
+    def controller_state(self) -> np.ndarray:
+        return self._state.copy()
+
+    def request_tuning(self, scheme: str, params) -> None:
+        """Take ``params`` for law ``scheme`` at the next block boundary (last request wins)."""
+        law = get_law(scheme)
+        params = np.asarray(params, float)
+        if params.shape != (len(law.param_names),) or not np.all(np.isfinite(params)):
+            raise ValueError(f"tuning for {scheme} needs {len(law.param_names)} finite values "
+                             f"{law.param_names}, got {params.tolist()}")
+        self._pending_law = (law, params.copy())
+
+    def request_mode(self, mode: int, identification_std_v: float = 0.0) -> None:
+        """Switch between closed loop and open-loop identification at the next block boundary;
+        ``identification_std_v`` is the noise r2 added in identification."""
+        if mode not in (CLOSED_LOOP, OPEN_LOOP_IDENTIFICATION):
+            raise ValueError(f"mode must be {CLOSED_LOOP} or {OPEN_LOOP_IDENTIFICATION}, got {mode!r}")
+        if not math.isfinite(identification_std_v) or identification_std_v < 0:
+            raise ValueError(f"identification_std_v must be >= 0, got {identification_std_v!r}")
+        self._pending_mode = (mode, float(identification_std_v))
+
+    def _apply_pending(self) -> None:
+        if self._pending_mode is not None:
+            mode, std_v = self._pending_mode
+            self._pending_mode = None
+            if mode == OPEN_LOOP_IDENTIFICATION and self.mode == CLOSED_LOOP:
+                self._set_aside = (self._law, self._params, self._state)
+                self._law = get_law("open_loop")
+                self._params, self._state = self._law.default_params(), np.zeros(0)
+            elif mode == CLOSED_LOOP and self._set_aside is not None:
+                self._law, self._params, self._state = self._set_aside
+                self._set_aside = None
+            self.mode = mode
+            self._identification_std_v = (std_v if mode == OPEN_LOOP_IDENTIFICATION
+                                          else self._base_identification_std_v)
+        if self._pending_law is not None:
+            law, params = self._pending_law
+            self._pending_law = None
+            if self._set_aside is not None:
+                old_law, old_params, old_state = self._set_aside
+                state = (law.bumpless(old_params, params, old_state) if law is old_law
+                         else np.zeros(law.state_size))
+                self._set_aside = (law, params, state)
+            else:
+                if law is self._law:
+                    self._state = law.bumpless(self._params, params, self._state)
+                else:
+                    self._state = np.zeros(law.state_size)
+                self._law, self._params = law, params
+
+    def run_block(self, n_samples: int) -> Block:
+        """Run ``n_samples`` samples and return what the DAQ saw."""
+        self._apply_pending()
+        first = self.sample_index
+        time_s = (first + np.arange(n_samples)) * self.sample_time_s
+        reference = self.reference.evaluate(time_s)
+        noise = self._noise_rng.standard_normal(n_samples) * self.daq.sensor_noise_std_v
+        drive = self._drive_rng.standard_normal(n_samples) * self._identification_std_v
+        actuator = np.empty(n_samples)
+        sensor = np.empty(n_samples)
+        changes = []
+        start = 0
+        while start < n_samples:
+            stop = n_samples
+            if self._events:
+                event_sample = int(math.ceil(self._events[0].time_s / self.sample_time_s - 1e-9))
+                if event_sample <= first + start:
+                    changes.append(self._apply_event(self._events.pop(0), first + start))
+                    continue
+                stop = min(stop, event_sample - first)
+            seg = slice(start, stop)
+            _run_segment(self._chain.a, self._chain.b_u, self._chain.b_n, self._chain.c,
+                         self._chain.d_n, self._x, self._law.law_id, self._params, self._state,
+                         reference[seg], drive[seg], noise[seg], self._dac,
+                         self.daq.dac_input_limit_v, self._adc, actuator[seg], sensor[seg])
+            start = stop
+        block = Block(self.block_index, first, self.mode, self._law.name, reference, actuator, sensor,
+                      tuple(changes))
+        self.sample_index += n_samples
+        self.block_index += 1
+        return block
+
+    def _apply_event(self, event, sample: int) -> PlantChange:
+        self.plant = event.apply(self.plant)
+        self._chain = discretise_chain(self.plant, self.daq, self.sample_time_s)
+        change = PlantChange(sample, self.plant, event.reason)
+        self.plant_changes.append(change)
+        return change
