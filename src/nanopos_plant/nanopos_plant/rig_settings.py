@@ -152,10 +152,7 @@ def rig_settings(values: Mapping[str, Any]) -> RigSettings:
     plant = _plant(v)
     try:
         daq = DaqChain(
-            dac=Converter(_integer(v, "dac_bits", 0, 32), _number(v, "dac_min_v"),
-                          _number(v, "dac_max_v")),
-            adc=Converter(_integer(v, "adc_bits", 0, 32), _number(v, "adc_min_v"),
-                          _number(v, "adc_max_v")),
+            dac=_converter(v, "dac"), adc=_converter(v, "adc"),
             amplifier_gain=_number(v, "amplifier_gain", 0.0, strict_lo=True),
             amplifier_limit_v=_number(v, "amplifier_limit_v", 0.0, strict_lo=True),
             sensor_gain_v_per_unit=_number(v, "sensor_gain_v_per_unit", 0.0, strict_lo=True),
@@ -183,6 +180,14 @@ def rig_settings(values: Mapping[str, Any]) -> RigSettings:
             _fail("tuning_values", tuning, str(err))
     return RigSettings(dict(v), 1.0 / rate_hz, block_size, duration_s, v["pacing"], tuple(peers),
                        plant, daq, reference, tuple(events), tuple(names), tuple(tuning))
+
+
+def _converter(v, prefix: str) -> Converter:
+    bits = _integer(v, f"{prefix}_bits", 0, 32)
+    lo, hi = _number(v, f"{prefix}_min_v"), _number(v, f"{prefix}_max_v")
+    if not lo < hi:
+        _fail(f"{prefix}_min_v/{prefix}_max_v", [lo, hi], "must have min < max")
+    return Converter(bits, lo, hi)
 
 
 def _plant(v) -> ModalPlant:
