@@ -127,11 +127,7 @@ def launch(scenario: Scenario | str | os.PathLike, *, duration_s: float | None =
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
     if duration_s is not None:
-        if not duration_s > 0:
-            raise ValueError(f"duration_s must be > 0, got {duration_s!r}")
-        scenario = dataclasses.replace(scenario, duration_s=float(duration_s), nodes=tuple(
-            dataclasses.replace(n, parameters={**n.parameters, "duration_s": float(duration_s)})
-            if n.executable == "rig" else n for n in scenario.nodes))
+        scenario = scenario.with_duration(duration_s)
     folder = pathlib.Path(run_dir) if run_dir else _default_run_dir(scenario)
     params_dir, logs = folder / "params", folder / "logs"
     params_dir.mkdir(parents=True, exist_ok=True)

@@ -80,6 +80,18 @@ class Scenario:
     rigs: Mapping[str, RigSettings]   # by namespace
     nodes: tuple[NodeLaunch, ...]     # rigs last: they start once their peers are up
 
+    def with_duration(self, duration_s: float) -> "Scenario":
+        """The same scenario cut (or stretched) to ``duration_s`` simulated seconds."""
+        if isinstance(duration_s, bool) or not isinstance(duration_s, (int, float)) \
+                or not 0 < duration_s < 1e6:
+            raise ValueError(f"duration_s: must be a number > 0, got {duration_s!r}")
+        nodes = tuple(dataclasses.replace(n, parameters={**n.parameters,
+                                                         "duration_s": float(duration_s)})
+                      if n.executable == "rig" else n for n in self.nodes)
+        rigs = {ns: rig_settings({**r.values, "duration_s": float(duration_s)})
+                for ns, r in self.rigs.items()}
+        return dataclasses.replace(self, duration_s=float(duration_s), nodes=nodes, rigs=rigs)
+
     def record_topics(self) -> dict[str, str]:
         """Every topic of the graph with its type, fully qualified."""
         topics = {"/clock": "rosgraph_msgs/msg/Clock"}

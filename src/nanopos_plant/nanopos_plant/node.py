@@ -67,6 +67,7 @@ class Rig(Node):
                                            if p.name not in RUNTIME_PARAMETERS])
         self.settings = rig_settings(values)
         self.loop = build_loop(self.settings)
+        self.loop.warm_up()
         self.sensor_pub = self.create_publisher(SensorBlock, "sensor", BLOCKS)
         self.truth_pub = self.create_publisher(ModalParameters, "truth", LATCHED)
         self.clock_pub = self.create_publisher(Clock, "/clock", DEFAULT)

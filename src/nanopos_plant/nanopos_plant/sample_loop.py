@@ -258,6 +258,14 @@ class SampleLoop:
                     self._state = np.zeros(law.state_size)
                 self._law, self._params = law, params
 
+    def warm_up(self) -> None:
+        """Compile (or load from the cache) the per-sample code without running a sample."""
+        empty = np.empty(0)
+        _run_segment(self._chain.a, self._chain.b_u, self._chain.b_n, self._chain.c,
+                     self._chain.d_n, self._x.copy(), self._law.law_id, self._params,
+                     self._state.copy(), empty, empty, empty, self._dac,
+                     self.daq.dac_input_limit_v, self._adc, empty.copy(), empty.copy())
+
     def run_block(self, n_samples: int) -> Block:
         """Run ``n_samples`` samples and return what the DAQ saw."""
         self._apply_pending()
