@@ -13,12 +13,13 @@ from typing import Callable
 
 import numpy as np
 
-from . import open_loop
+from . import irc, open_loop
 from .jit import jit
 
 __all__ = ["ControlLaw", "LAWS", "get_law", "control_step"]
 
 OPEN_LOOP_ID = 0
+IRC_ID = 1
 
 
 @jit
@@ -26,6 +27,8 @@ def control_step(law_id, params, state, r, y):
     """``u`` for one sample of law ``law_id``."""
     if law_id == OPEN_LOOP_ID:
         return open_loop.step(params, state, r, y)
+    if law_id == IRC_ID:
+        return irc.step(params, state, r, y)
     return np.nan
 
 
@@ -64,6 +67,8 @@ class ControlLaw:
 LAWS = {
     "open_loop": ControlLaw("open_loop", OPEN_LOOP_ID, open_loop.PARAM_NAMES,
                             open_loop.STATE_SIZE, open_loop.default_params),
+    "irc": ControlLaw("irc", IRC_ID, irc.PARAM_NAMES, irc.STATE_SIZE, irc.default_params,
+                      irc.bumpless),
 }
 
 

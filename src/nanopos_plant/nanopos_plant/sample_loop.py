@@ -40,6 +40,9 @@ CLOSED_LOOP = 0
 OPEN_LOOP_IDENTIFICATION = 1
 
 
+_LOOKAHEAD_SAMPLES = 8192
+
+
 @dataclasses.dataclass(frozen=True)
 class DiscreteChain:
     """``x+ = a x + b_u u + b_n n``, ``y = c x + d_n n`` at one sample time."""
@@ -197,6 +200,9 @@ class SampleLoop:
         self._set_aside: tuple[ControlLaw, np.ndarray, np.ndarray] | None = None
         self.sample_index = 0
         self.block_index = 0
+        self._amp_limit_v = daq.dac_input_limit_v
+        self._ahead = [np.empty(0), np.empty(0), np.empty(0)]
+        self._ahead_used = 0
         self.plant_changes = [PlantChange(0, plant, "initial")]
 
     @property
@@ -266,14 +272,29 @@ class SampleLoop:
                      self._state.copy(), empty, empty, empty, self._dac,
                      self.daq.dac_input_limit_v, self._adc, empty.copy(), empty.copy())
 
+    def _inputs(self, n_samples: int):
+        """Reference and unit-variance noise streams for the next ``n_samples``, produced ahead
+        in chunks (the streams are the same as sample-by-sample draws; only the cost falls)."""
+        if self._ahead_used + n_samples > self._ahead[0].shape[0]:
+            n_new = max(n_samples, _LOOKAHEAD_SAMPLES)
+            rest = [a[self._ahead_used:] for a in self._ahead]
+            first = self.sample_index + rest[0].shape[0]
+            time_s = (first + np.arange(n_new)) * self.sample_time_s
+            fresh = (self.reference.evaluate(time_s), self._noise_rng.standard_normal(n_new),
+                     self._drive_rng.standard_normal(n_new))
+            self._ahead = [np.concatenate([r, f]) for r, f in zip(rest, fresh)]
+            self._ahead_used = 0
+        used = slice(self._ahead_used, self._ahead_used + n_samples)
+        self._ahead_used += n_samples
+        return tuple(a[used] for a in self._ahead)
+
     def run_block(self, n_samples: int) -> Block:
         """Run ``n_samples`` samples and return what the DAQ saw."""
         self._apply_pending()
         first = self.sample_index
-        time_s = (first + np.arange(n_samples)) * self.sample_time_s
-        reference = self.reference.evaluate(time_s)
-        noise = self._noise_rng.standard_normal(n_samples) * self.daq.sensor_noise_std_v
-        drive = self._drive_rng.standard_normal(n_samples) * self._identification_std_v
+        reference, unit_noise, unit_drive = self._inputs(n_samples)
+        noise = unit_noise * self.daq.sensor_noise_std_v
+        drive = unit_drive * self._identification_std_v
         actuator = np.empty(n_samples)
         sensor = np.empty(n_samples)
         changes = []
@@ -290,10 +311,10 @@ class SampleLoop:
             _run_segment(self._chain.a, self._chain.b_u, self._chain.b_n, self._chain.c,
                          self._chain.d_n, self._x, self._law.law_id, self._params, self._state,
                          reference[seg], drive[seg], noise[seg], self._dac,
-                         self.daq.dac_input_limit_v, self._adc, actuator[seg], sensor[seg])
+                         self._amp_limit_v, self._adc, actuator[seg], sensor[seg])
             start = stop
-        block = Block(self.block_index, first, self.mode, self._law.name, reference, actuator, sensor,
-                      tuple(changes))
+        block = Block(self.block_index, first, self.mode, self._law.name, reference.copy(),
+                      actuator, sensor, tuple(changes))
         self.sample_index += n_samples
         self.block_index += 1
         return block

@@ -1,0 +1,259 @@
+"""Closed-loop stability check of a tuning before the rig applies it.
+
+The check predicts the loop the rig will run: the law's exact per-sample arithmetic (a discrete
+linear state space, valid while the output does not saturate) closed around the stage model
+and the DAQ filters, discretised exactly for the zero-order-held DAC at the rig's sample time
+(``nanopos_plant.sample_loop.discretise_chain``: DAC -> W_rc -> gain -> stage -> sensor -> W_aa;
+the ADC reading ``y_k`` does not depend on ``u_k``, so the loop has no algebraic part).
+
+A law plugs in by adding one entry to ``CONTROLLER_MODELS``: its scheme name mapped to a
+function ``(params, sample_time_s) -> (A_c, B_c, C_c, D_c)`` with the law's state ``x_k`` and
+inputs ``[r_k, y_k]``::
+
+    x_{k+1} = A_c x_k + B_c [r_k, y_k],     u_k = C_c x_k + D_c [r_k, y_k]
+
+The function raises ``ValueError`` with a reason when the tuning cannot run at that sample time.
+
+The margin (the reading settled here)
+-------------------------------------
+A tuning is accepted when the predicted closed loop is stable (spectral radius of its discrete
+state matrix below 1) *and* its modulus margin is at least ``min_modulus_margin``. With the
+loop broken at the actuator, ``L(z) = -K_y(z) P(z)`` (``K_y`` the law from ``y`` to ``u``,
+``P`` the chain from ``u`` to ``y``), the modulus margin is the smallest distance of the
+Nyquist curve from -1, ``s_m = min |1 + L(e^{j theta})| = 1 / ||S||_inf``, over
+``0 < theta <= pi``. It bounds both classical margins: the loop gain may rise by
+``1 / (1 - s_m)`` and the phase may lag by ``2 asin(s_m / 2)`` before instability.
+
+The default ``min_modulus_margin = 0.1`` (``||S||_inf <= 20 dB``; gain margin >= 0.9 dB,
+phase margin >= 5.7 deg) is set against what eq. 16 itself delivers. Its loop, normalised by
+``omega_n``, depends on ``zeta`` and ``omega_n T`` only; at the rig's rates it has ``s_m`` of
+0.18-0.19 for the modes of Table I (0.18 at ``zeta = 0.001``, 0.27 at ``zeta = 0.1``) and an
+upward gain margin of only 2.0 dB, so the classical ``s_m >= 0.5`` or 6 dB would refuse every
+eq.-16 tuning. Half of the design's own margin covers the estimator's errors (seed 000,
+Table II: ``omega_n`` and ``sigma`` within 3 %; an eq.-16 tuning from an estimate 3 % off in
+either still has ``s_m >= 0.13`` on the true four-mode X axis) and refuses a tuning whose
+predicted loop has lost more than half of it: the X-axis tuning is refused once ``f1`` has
+dropped below about 570 Hz, while its loop becomes unstable near 460 Hz.
+
+Inputs about what is checked (scheme, tuning, estimate) that are invalid give a refusal with a
+reason; invalid settings of the check itself (sample time, filter cut-offs, margin) raise
+``ValueError``.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Callable
+
+import numpy as np
+import scipy.optimize
+
+from nanopos_plant.daq import DaqChain
+from nanopos_plant.modal import ModalPlant
+from nanopos_plant.sample_loop import discretise_chain
+
+from . import irc
+from .kernels import get_law
+
+__all__ = ["ControllerModel", "CONTROLLER_MODELS", "DEFAULT_MIN_MODULUS_MARGIN",
+           "StabilityVerdict", "check_closed_loop", "check_plant_loop"]
+
+ControllerModel = Callable[[np.ndarray, float],
+                           tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
+
+
+def _open_loop_model(params: np.ndarray, sample_time_s: float):
+    """``u = k_ff r``: no state, no feedback."""
+    return np.zeros((0, 0)), np.zeros((0, 2)), np.zeros(0), np.array([float(params[0]), 0.0])
+
+
+CONTROLLER_MODELS: dict[str, ControllerModel] = {
+    "open_loop": _open_loop_model,
+    "irc": irc.linear_model,
+}
+"""Scheme name -> discrete linear model of its kernel (see the module docstring)."""
+
+DEFAULT_MIN_MODULUS_MARGIN = 0.1
+"""Smallest accepted ``min |1 + L|`` (see the module docstring for the reading)."""
+
+_GRID_DECADES = 5  # the log grid spans 1e-5 of Nyquist up to Nyquist
+_GRID_POINTS = 4000
+_POLE_GRID_HALF_WIDTHS = 30.0  # local grid around each pole: +-30 decay widths
+_POLE_GRID_POINTS = 121
+
+
+@dataclasses.dataclass(frozen=True)
+class StabilityVerdict:
+    """Whether a tuning may be applied, the predicted loop's margins, and why.
+
+    ``spectral_radius`` is the largest closed-loop pole magnitude (``< 1`` is stable),
+    ``modulus_margin`` is ``min |1 + L|`` at the actuator and ``modulus_margin_hz`` the
+    frequency where the Nyquist curve comes closest to -1. For an unstable prediction the
+    margin is 0 and the frequency that of the largest pole; all three are NaN when the tuning
+    was refused before a loop could be formed.
+    """
+
+    stable: bool
+    spectral_radius: float
+    modulus_margin: float
+    modulus_margin_hz: float
+    reason: str
+
+
+def _refused(reason: str) -> StabilityVerdict:
+    return StabilityVerdict(False, math.nan, math.nan, math.nan, reason)
+
+
+def _check_settings(sample_time_s: float, min_modulus_margin: float) -> None:
+    if not (isinstance(sample_time_s, float) and math.isfinite(sample_time_s)
+            and sample_time_s > 0.0):
+        raise ValueError(f"sample_time_s must be a finite float > 0, got {sample_time_s!r}")
+    if not (math.isfinite(min_modulus_margin) and 0.0 <= min_modulus_margin <= 1.0):
+        raise ValueError(f"min_modulus_margin must be in [0, 1], got {min_modulus_margin!r}")
+
+
+def _frequency_response(a, b, c, d, theta):
+    """``c (e^{j theta} I - a)^{-1} b + d`` for each ``theta`` (``b`` a column)."""
+    n = a.shape[0]
+    if n == 0:
+        return np.full(theta.shape, complex(d))
+    z = np.exp(1j * theta)
+    pencil = z[:, None, None] * np.eye(n) - a
+    x = np.linalg.solve(pencil, np.broadcast_to(b.astype(complex), (theta.size, n))[..., None])
+    return x[..., 0] @ c + d
+
+
+def _frequency_grid(poles: np.ndarray) -> np.ndarray:
+    """A log grid over ``(0, pi]`` refined around every lightly damped pole's angle."""
+    pieces = [np.pi * np.logspace(-_GRID_DECADES, 0, _GRID_POINTS)]
+    offsets = np.linspace(-_POLE_GRID_HALF_WIDTHS, _POLE_GRID_HALF_WIDTHS, _POLE_GRID_POINTS)
+    for pole in poles:
+        angle = abs(np.angle(pole))
+        if 0.0 < angle < np.pi and abs(pole) > 0.0:
+            width = max(-math.log(abs(pole)), 1e-9)
+            pieces.append(angle + width * offsets)
+    theta = np.concatenate(pieces)
+    return np.unique(theta[(theta > 0.0) & (theta <= np.pi)])
+
+
+def check_plant_loop(scheme: str, params, plant: ModalPlant, daq: DaqChain, *,
+                     sample_time_s: float,
+                     min_modulus_margin: float = DEFAULT_MIN_MODULUS_MARGIN) -> StabilityVerdict:
+    """Predict the loop of law ``scheme`` with ``params`` around ``plant`` and ``daq``.
+
+    Parameters
+    ----------
+    scheme
+        A law of ``kernels.LAWS`` with an entry in ``CONTROLLER_MODELS``.
+    params
+        The law's parameter vector, in the order of its ``param_names``.
+    plant, daq
+        The stage and DAQ chain (converter ranges and quantisation do not enter).
+    sample_time_s
+        The rig's sample time.
+    min_modulus_margin
+        Smallest accepted ``min |1 + L|``.
+
+    Returns
+    -------
+    StabilityVerdict
+    """
+    _check_settings(sample_time_s, min_modulus_margin)
+    daq.check_sample_time(sample_time_s)
+    if scheme not in CONTROLLER_MODELS:
+        return _refused(f"no stability model for scheme {scheme!r} "
+                        f"(known: {', '.join(sorted(CONTROLLER_MODELS))})")
+    law = get_law(scheme)
+    try:
+        params = np.asarray(params, dtype=float)
+    except (TypeError, ValueError):
+        return _refused(f"tuning for {scheme} is not a vector of numbers: {params!r}")
+    if params.shape != (len(law.param_names),):
+        return _refused(f"tuning for {scheme} needs {len(law.param_names)} values "
+                        f"{law.param_names}, got shape {params.shape}")
+    bad = [f"{n}={v!r}" for n, v in zip(law.param_names, params.tolist()) if not math.isfinite(v)]
+    if bad:
+        return _refused(f"tuning for {scheme} has non-finite {', '.join(bad)}")
+    try:
+        a_c, b_c, c_c, d_c = CONTROLLER_MODELS[scheme](params, sample_time_s)
+    except ValueError as err:
+        return _refused(f"tuning for {scheme} refused: {err}")
+
+    chain = discretise_chain(plant, daq, sample_time_s)
+    a, b_u, c = chain.a, chain.b_u[:, None], chain.c[None, :]
+    n, n_c = a.shape[0], a_c.shape[0]
+    a_cl = np.zeros((n + n_c, n + n_c))
+    a_cl[:n, :n] = a + d_c[1] * b_u @ c
+    a_cl[:n, n:] = b_u @ c_c[None, :]
+    a_cl[n:, :n] = b_c[:, 1:2] @ c
+    a_cl[n:, n:] = a_c
+    closed_poles = np.linalg.eigvals(a_cl)
+    spectral_radius = float(np.max(np.abs(closed_poles)))
+    if not spectral_radius < 1.0:
+        worst = closed_poles[np.argmax(np.abs(closed_poles))]
+        worst_hz = abs(float(np.angle(worst))) / (2.0 * math.pi * sample_time_s)
+        return StabilityVerdict(False, spectral_radius, 0.0, worst_hz,
+                                f"predicted closed loop is unstable: spectral radius "
+                                f"{spectral_radius:.6f} >= 1 (pole at {worst_hz:.0f} Hz)")
+
+    def return_difference(theta):
+        plant_response = _frequency_response(a, chain.b_u, chain.c, 0.0, theta)
+        law_response = _frequency_response(a_c, b_c[:, 1], c_c, d_c[1], theta)
+        return np.abs(1.0 - law_response * plant_response)
+
+    open_poles = np.concatenate([np.linalg.eigvals(a), np.linalg.eigvals(a_c)])
+    theta = _frequency_grid(np.concatenate([open_poles, closed_poles]))
+    distance = return_difference(theta)
+    i = int(np.argmin(distance))
+    lo, hi = theta[max(i - 1, 0)], theta[min(i + 1, theta.size - 1)]
+    best_theta, modulus_margin = float(theta[i]), float(distance[i])
+    if hi > lo:
+        refined = scipy.optimize.minimize_scalar(
+            lambda t: float(return_difference(np.array([t]))[0]), bounds=(lo, hi),
+            method="bounded", options={"xatol": 1e-12 * max(hi, 1.0)})
+        if refined.fun < modulus_margin:
+            best_theta, modulus_margin = float(refined.x), float(refined.fun)
+    margin_hz = best_theta / (2.0 * math.pi * sample_time_s)
+    if modulus_margin < min_modulus_margin:
+        return StabilityVerdict(False, spectral_radius, modulus_margin, margin_hz,
+                                f"modulus margin {modulus_margin:.3f} at {margin_hz:.0f} Hz is "
+                                f"below the {min_modulus_margin:g} required (spectral radius "
+                                f"{spectral_radius:.6f})")
+    return StabilityVerdict(True, spectral_radius, modulus_margin, margin_hz,
+                            f"stable: spectral radius {spectral_radius:.6f}, modulus margin "
+                            f"{modulus_margin:.3f} at {margin_hz:.0f} Hz")
+
+
+def check_closed_loop(scheme: str, params, omega_n_rad_s: float, zeta: float, sigma: float, *,
+                      sample_time_s: float, reconstruction_cutoff_hz: float = 0.0,
+                      anti_aliasing_cutoff_hz: float = 0.0,
+                      min_modulus_margin: float = DEFAULT_MIN_MODULUS_MARGIN) -> StabilityVerdict:
+    """Check a tuning against the loop predicted from the estimated one-mode model.
+
+    Parameters
+    ----------
+    scheme, params
+        The law and its parameter vector.
+    omega_n_rad_s, zeta, sigma
+        The one-mode estimate (seed 000, eqs. 1 and 15), from DAC volts to ADC volts.
+    sample_time_s
+        The rig's sample time.
+    reconstruction_cutoff_hz, anti_aliasing_cutoff_hz
+        The rig's 2nd-order Butterworth DAQ filters; 0 means absent.
+    min_modulus_margin
+        Smallest accepted ``min |1 + L|`` at the actuator.
+
+    Returns
+    -------
+    StabilityVerdict
+        ``stable`` False with a reason when the tuning must be refused.
+    """
+    _check_settings(sample_time_s, min_modulus_margin)
+    daq = DaqChain(reconstruction_cutoff_hz=reconstruction_cutoff_hz,
+                   anti_aliasing_cutoff_hz=anti_aliasing_cutoff_hz)
+    try:
+        plant = ModalPlant.from_arrays([omega_n_rad_s], [zeta], [sigma])
+    except (TypeError, ValueError) as err:
+        return _refused(f"estimate refused: {err}")
+    return check_plant_loop(scheme, params, plant, daq, sample_time_s=sample_time_s,
+                            min_modulus_margin=min_modulus_margin)
