@@ -57,7 +57,12 @@ def node_environment(domain_id: int | None = None, base: Mapping[str, str] | Non
     return env
 
 
-def _params_file(node: NodeLaunch, folder: pathlib.Path, schema_types: Mapping[str, type]):
+def _params_file(node: NodeLaunch, folder: pathlib.Path) -> pathlib.Path:
+    """The node's ROS parameters file; integers given for float parameters become floats."""
+    schema_types = {}
+    for item in node.schema:
+        default = item.default[0] if isinstance(item.default, list) else item.default
+        schema_types[item.name] = type(default)
     values = {}
     for key, value in node.parameters.items():
         if schema_types.get(key) is float and isinstance(value, int) and not isinstance(value, bool):
@@ -101,16 +106,6 @@ def _start(label: str, command: list[str], logs: pathlib.Path, env) -> Process:
     return Process(label, command, log_path, popen)
 
 
-def _schema_types() -> dict[str, type]:
-    from nanopos_plant.rig_settings import RIG_PARAMETERS
-
-    types = {}
-    for item in RIG_PARAMETERS:
-        default = item.default[0] if isinstance(item.default, list) else item.default
-        types[item.name] = type(default)
-    return types
-
-
 def _default_run_dir(scenario: Scenario) -> pathlib.Path:
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S-%f")
     return config_dir().parent / "runs" / f"{scenario.name}-{stamp}"
@@ -133,7 +128,6 @@ def launch(scenario: Scenario | str | os.PathLike, *, duration_s: float | None =
     params_dir.mkdir(parents=True, exist_ok=True)
     logs.mkdir(exist_ok=True)
     node_env = node_environment(domain_id, env)
-    types = _schema_types()
     say = (lambda text: print(text, file=out, flush=True)) if out else (lambda text: None)
     processes: list[Process] = []
     bag_dir = folder / "bag"
@@ -150,7 +144,7 @@ def launch(scenario: Scenario | str | os.PathLike, *, duration_s: float | None =
                 str(executable_path("nanopos_bringup", "recorder")), "--ros-args",
                 "--params-file", str(recorder_params)], logs, node_env))
         for node in scenario.nodes:
-            params = _params_file(node, params_dir, types if node.executable == "rig" else {})
+            params = _params_file(node, params_dir)
             command = [str(executable_path(node.package, node.executable)), "--ros-args",
                        "-r", f"__ns:={node.namespace}", "-r", f"__node:={node.name}",
                        "--params-file", str(params)]

@@ -30,12 +30,16 @@ from __future__ import annotations
 import dataclasses
 import json
 import pathlib
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 import yaml
 
-from nanopos_plant.presets import config_dir
-from nanopos_plant.rig_settings import PACING_MODES, RigSettings, rig_settings
+from nanopos_controller.controller_settings import CONTROLLER_PARAMETERS, controller_settings
+from nanopos_controller.kernels import get_law
+from nanopos_controller.retune import RigContext, tuning_rule
+from nanopos_estimator.estimator_settings import ESTIMATOR_PARAMETERS, estimator_settings
+from nanopos_plant.presets import config_dir, load_plant
+from nanopos_plant.rig_settings import PACING_MODES, RIG_PARAMETERS, RigSettings, rig_settings
 
 __all__ = ["NodeLaunch", "Scenario", "load_scenario", "scenario_from_mapping", "GRAPH_TOPICS"]
 
@@ -45,9 +49,43 @@ _RIG_KEYS = {"plant", "sample_rate_hz", "block_size", "daq", "reference", "event
 _DAQ_KEYS = {"dac_bits", "dac_min_v", "dac_max_v", "adc_bits", "adc_min_v", "adc_max_v",
              "amplifier_gain", "amplifier_limit_v", "sensor_gain_v_per_unit",
              "sensor_noise_std_v", "reconstruction_cutoff_hz", "anti_aliasing_cutoff_hz"}
-# The axis sections a scenario may hold besides ``rig``, with the node each one starts:
-# (package, executable, the rig's lockstep peer name, whether it subscribes to sensor).
-NODE_SECTIONS: dict[str, tuple[str, str, str, bool]] = {}
+
+
+@dataclasses.dataclass(frozen=True)
+class NodeSection:
+    """An axis section besides ``rig``: the node it starts and how its parameters are made.
+
+    ``derive`` takes the rig's parameters and returns the ones this node takes from the rig
+    (sample rate, DAC range, filters), so that a scenario says them once.
+    """
+
+    package: str
+    executable: str
+    peer: str                 # the rig's lockstep peer name
+    reads_sensor: bool
+    schema: tuple
+    validate: Callable[[Mapping[str, Any]], Any]
+    derive: Callable[[Mapping[str, Any]], dict]
+
+
+def _controller_from_rig(rig: Mapping[str, Any]) -> dict:
+    return {"sample_rate_hz": float(rig.get("sample_rate_hz", 30000.0)),
+            "dac_min_v": float(rig.get("dac_min_v", -10.0)),
+            "dac_max_v": float(rig.get("dac_max_v", 10.0)),
+            "reconstruction_cutoff_hz": float(rig.get("reconstruction_cutoff_hz", 0.0)),
+            "anti_aliasing_cutoff_hz": float(rig.get("anti_aliasing_cutoff_hz", 0.0))}
+
+
+def _estimator_from_rig(rig: Mapping[str, Any]) -> dict:
+    return {"sample_rate_hz": float(rig.get("sample_rate_hz", 30000.0))}
+
+
+NODE_SECTIONS: dict[str, NodeSection] = {
+    "estimator": NodeSection("nanopos_estimator", "estimator", "estimator", True,
+                             ESTIMATOR_PARAMETERS, estimator_settings, _estimator_from_rig),
+    "controller": NodeSection("nanopos_controller", "controller", "controller", False,
+                              CONTROLLER_PARAMETERS, controller_settings, _controller_from_rig),
+}
 
 # Topics of one axis and their types, relative to the axis namespace.
 GRAPH_TOPICS = {
@@ -69,6 +107,7 @@ class NodeLaunch:
     name: str
     namespace: str
     parameters: Mapping[str, Any]
+    schema: tuple = ()       # the node's parameter schema (types for the parameters file)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -136,11 +175,46 @@ def _rig_parameters(rig: Mapping, path: str) -> dict[str, Any]:
         params["events"] = json.dumps(rig["events"])
     tuning = rig.get("tuning", {})
     if not isinstance(tuning, Mapping):
-        raise ValueError(f"{path}.tuning: must be a mapping of gain names to values")
+        raise ValueError(f"{path}.tuning: must be a mapping of gain names to values, or "
+                         "{tune_for: PRESET}")
+    if "tune_for" in tuning:
+        tuning = _tuning_for_preset(tuning, params, f"{path}.tuning")
     if tuning:
         params["tuning_names"] = list(tuning)
         params["tuning_values"] = list(tuning.values())
     return params
+
+
+def _tuning_for_preset(spec: Mapping, params: Mapping, path: str) -> dict:
+    """The scheme's tuning rule applied to mode 1 of a preset (a controller pre-tuned for the
+    nominal stage, seed 000 Sec. IV-B)."""
+    _unknown(spec, {"tune_for"}, path)
+    scheme = params.get("scheme", "open_loop")
+    try:
+        rule = tuning_rule(scheme)
+        mode = load_plant(spec["tune_for"]).modes[0]
+    except ValueError as err:
+        raise ValueError(f"{path}.tune_for: {err}") from None
+    rig = RigContext(sample_time_s=1.0 / float(params.get("sample_rate_hz", 30000.0)),
+                     dac_min_v=float(params.get("dac_min_v", -10.0)),
+                     dac_max_v=float(params.get("dac_max_v", 10.0)))
+    values = rule(mode.omega_n_rad_s, mode.zeta, mode.sigma, rig)
+    return dict(zip(get_law(scheme).param_names, (float(v) for v in values)))
+
+
+def _node_launch(spec: NodeSection, section: str, values, rig_params, namespace: str,
+                 path: str) -> NodeLaunch:
+    if values is None:
+        values = {}
+    _unknown(values, {p.name for p in spec.schema}, path)
+    values = {k: json.dumps(v) if k == "settings" and isinstance(v, Mapping) else v
+              for k, v in values.items()}
+    params = {**spec.derive(rig_params), **values}
+    try:
+        spec.validate(params)
+    except ValueError as err:
+        raise ValueError(f"{path}: {err}") from None
+    return NodeLaunch(spec.package, spec.executable, section, namespace, params, spec.schema)
 
 
 def scenario_from_mapping(data: Mapping, name: str = "scenario") -> Scenario:
@@ -175,17 +249,21 @@ def scenario_from_mapping(data: Mapping, name: str = "scenario") -> Scenario:
         namespace = f"/{axis}"
         rig_params = _rig_parameters(sections.get("rig", {}), f"{path}.rig")
         peers, sensor_readers = [], 1 if record else 0
-        for section, (package, executable, peer, reads_sensor) in NODE_SECTIONS.items():
-            if section in sections:
-                peers.append(peer)
-                sensor_readers += reads_sensor
+        for section, spec in NODE_SECTIONS.items():
+            if section not in sections:
+                continue
+            peers.append(spec.peer)
+            sensor_readers += spec.reads_sensor
+            peers_nodes.append(_node_launch(spec, section, sections[section], rig_params,
+                                            namespace, f"{path}.{section}"))
         rig_params.update(duration_s=float(duration_s), seed=seed + index, pacing=pacing,
                           lockstep_peers=peers or [""], wait_for_subscribers=sensor_readers)
         try:
             rigs[namespace] = rig_settings(rig_params)
         except ValueError as err:
             raise ValueError(f"{path}.rig: {err}") from None
-        rig_nodes.append(NodeLaunch("nanopos_plant", "rig", "rig", namespace, rig_params))
+        rig_nodes.append(NodeLaunch("nanopos_plant", "rig", "rig", namespace, rig_params,
+                                    RIG_PARAMETERS))
     return Scenario(name, str(data.get("description", "")), float(duration_s), record, rigs,
                     tuple(peers_nodes + rig_nodes))
 

@@ -6,10 +6,22 @@ import sys
 from typing import Callable
 
 import rclpy
+import rclpy.executors
 from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
 
-__all__ = ["run_node"]
+__all__ = ["run_node", "spin_with_timeout"]
+
+SPIN_TIMEOUT_S = 0.1
+
+
+def spin_with_timeout(node) -> None:
+    """Spin forever in short waits: with rclpy's signal handler off, a wait without a timeout
+    would never return to Python to see Ctrl-C / SIGTERM."""
+    executor = rclpy.executors.SingleThreadedExecutor()
+    executor.add_node(node)
+    while True:
+        executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
 
 
 def _interrupt(signum, frame):
@@ -17,7 +29,8 @@ def _interrupt(signum, frame):
 
 
 def run_node(build: Callable[[], object], args=None) -> int:
-    """Run a node: ``build()`` returns a node with ``spin()``; ``close()`` is called if present.
+    """Run a node: ``build()`` returns a node; its ``spin()`` runs it (``spin_with_timeout`` if it
+    has none) and ``close()`` is called if present.
 
     A ``ValueError`` while building (invalid parameters) is printed as one line and exits 2.
     SIGTERM is handled like Ctrl-C so that nodes finish their work (a recorder its file).
@@ -29,7 +42,7 @@ def run_node(build: Callable[[], object], args=None) -> int:
     node = None
     try:
         node = build()
-        node.spin()
+        getattr(node, "spin", lambda: spin_with_timeout(node))()
         return 0
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)

@@ -26,7 +26,7 @@ from rosgraph_msgs.msg import Clock
 
 from nanopos_common.diagnostics import diagnostic_array
 from nanopos_common.entry import run_node
-from nanopos_common.params import declare_schema, parameter_values
+from nanopos_common.params import declare_schema
 from nanopos_common.qos import BLOCKS, DEFAULT, EVENTS, LATCHED
 from nanopos_controller.kernels import get_law
 from nanopos_interfaces.msg import (ControllerTuning, ModalParameters, ParameterEstimate,
@@ -77,6 +77,8 @@ class Rig(Node):
         self.create_subscription(ParameterEstimate, "estimate", self._on_estimate, EVENTS)
         self.create_subscription(SupervisorMode, "mode", self._on_mode, LATCHED)
         self.create_subscription(ControllerTuning, "tuning", self._on_tuning, LATCHED)
+        self.runtime = {name: values[name] for name in RUNTIME_PARAMETERS}
+        self.add_post_set_parameters_callback(self._on_parameters_set)
         self.executor_ = SingleThreadedExecutor()
         self.executor_.add_node(self)
         self.counts = {"blocks_published": 0, "tunings_applied": 0, "tunings_refused": 0,
@@ -88,6 +90,13 @@ class Rig(Node):
             f"rig: {self.settings.plant.n_modes}-mode plant, "
             f"{1 / self.settings.sample_time_s:g} Hz, blocks of {self.settings.block_size}, "
             f"{self.settings.pacing} pacing, scheme {self.loop.scheme}")
+
+    def _on_parameters_set(self, parameters):
+        for parameter in parameters:
+            if parameter.name in self.runtime:
+                value = parameter.value
+                self.runtime[parameter.name] = list(value) if isinstance(value, (list, tuple)) \
+                    else value
 
     # --- answers from the peers -------------------------------------------------------------
     def _on_estimate(self, msg: ParameterEstimate):
@@ -127,8 +136,7 @@ class Rig(Node):
 
     # --- the run ----------------------------------------------------------------------------
     def _lockstep_peers(self):
-        return [self.peers[name] for name in
-                parameter_values(self, RIG_PARAMETERS)["lockstep_peers"] if name]
+        return [self.peers[name] for name in self.runtime["lockstep_peers"] if name]
 
     def _waiting_for(self, block: int):
         pending = []
@@ -141,7 +149,7 @@ class Rig(Node):
         return pending
 
     def _wait_for_peers(self, block: int):
-        timeout_s = self.get_parameter("lockstep_timeout_s").value
+        timeout_s = self.runtime["lockstep_timeout_s"]
         start = time.perf_counter()
         while True:
             # the controller's need depends on the estimate: let both arrive first
@@ -230,7 +238,7 @@ class Rig(Node):
         k = 0
         while rclpy.ok() and (total == 0 or k < total):
             block = self.loop.run_block(self.settings.block_size)
-            pacing = self.get_parameter("pacing").value
+            pacing = self.runtime["pacing"]
             if pacing == "realtime":
                 deadline = self.started_wall_s + (k + 1) * block_s
                 lateness = time.perf_counter() - deadline

@@ -1,0 +1,110 @@
+"""Automatic retuning from an estimate: bounds, the scheme's tuning rule, the stability check.
+
+``decide`` is the whole decision the controller node takes for one converged estimate; it is
+pure so that scripts (Fig. 6c, Table III) take the same decisions as the node. A tuning is
+accepted only if the estimate is finite and within the configured bounds, the scheme's rule
+gives finite gains, and the loop predicted from the estimate passes ``stability``'s check.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from . import irc
+from .kernels import get_law
+from .stability import DEFAULT_MIN_MODULUS_MARGIN, check_closed_loop
+
+__all__ = ["RigContext", "EstimateBounds", "Decision", "tuning_rule", "decide", "RULES"]
+
+
+@dataclasses.dataclass(frozen=True)
+class RigContext:
+    """What a tuning rule and the stability check need to know of the rig."""
+
+    sample_time_s: float = 1.0 / 30e3
+    dac_min_v: float = -10.0
+    dac_max_v: float = 10.0
+    reconstruction_cutoff_hz: float = 0.0
+    anti_aliasing_cutoff_hz: float = 0.0
+    min_modulus_margin: float = DEFAULT_MIN_MODULUS_MARGIN
+
+
+@dataclasses.dataclass(frozen=True)
+class EstimateBounds:
+    """Estimates outside these are refused before any rule runs."""
+
+    min_frequency_hz: float = 50.0
+    max_frequency_hz: float = 5000.0
+    min_zeta: float = 1e-4
+    max_zeta: float = 0.3
+    min_sigma: float = 1.0
+    max_sigma: float = 1e5
+
+    def check(self, omega_n_rad_s: float, zeta: float, sigma: float) -> str:
+        """Empty when the estimate is acceptable, else the reason it is not."""
+        values = {"omega_n_rad_s": omega_n_rad_s, "zeta": zeta, "sigma": sigma}
+        for name, value in values.items():
+            if not math.isfinite(value):
+                return f"estimate refused: {name} = {value} is not finite"
+        f_hz = omega_n_rad_s / (2 * math.pi)
+        if not self.min_frequency_hz <= f_hz <= self.max_frequency_hz:
+            return (f"estimate refused: f1 = {f_hz:.1f} Hz outside "
+                    f"[{self.min_frequency_hz:g}, {self.max_frequency_hz:g}] Hz")
+        if not self.min_zeta <= zeta <= self.max_zeta:
+            return f"estimate refused: zeta = {zeta:.4g} outside [{self.min_zeta:g}, {self.max_zeta:g}]"
+        if not self.min_sigma <= sigma <= self.max_sigma:
+            return (f"estimate refused: sigma = {sigma:.4g} outside "
+                    f"[{self.min_sigma:g}, {self.max_sigma:g}]")
+        return ""
+
+
+def _irc_rule(omega_n_rad_s, zeta, sigma, rig: RigContext) -> np.ndarray:
+    return irc.tune_irc(omega_n_rad_s, zeta, sigma).params(rig.sample_time_s, rig.dac_min_v,
+                                                           rig.dac_max_v)
+
+
+# scheme -> rule(omega_n_rad_s, zeta, sigma, rig) -> parameter vector in the law's order
+RULES = {"irc": _irc_rule}
+
+
+def tuning_rule(scheme: str):
+    try:
+        return RULES[scheme]
+    except KeyError:
+        raise ValueError(f"scheme must be one of {sorted(RULES)}, got {scheme!r}") from None
+
+
+@dataclasses.dataclass(frozen=True)
+class Decision:
+    accepted: bool
+    reason: str
+    names: tuple[str, ...] = ()
+    values: tuple[float, ...] = ()
+    modulus_margin: float = math.nan
+
+
+def decide(scheme: str, omega_n_rad_s: float, zeta: float, sigma: float, *,
+           rig: RigContext = RigContext(), bounds: EstimateBounds = EstimateBounds()) -> Decision:
+    """The tuning for ``scheme`` from an estimate, accepted or refused with a reason."""
+    rule = tuning_rule(scheme)
+    why = bounds.check(omega_n_rad_s, zeta, sigma)
+    if why:
+        return Decision(False, why)
+    try:
+        params = rule(omega_n_rad_s, zeta, sigma, rig)
+    except ValueError as err:
+        return Decision(False, f"no tuning: {err}")
+    names = get_law(scheme).param_names
+    verdict = check_closed_loop(scheme, params, omega_n_rad_s, zeta, sigma,
+                                sample_time_s=rig.sample_time_s,
+                                reconstruction_cutoff_hz=rig.reconstruction_cutoff_hz,
+                                anti_aliasing_cutoff_hz=rig.anti_aliasing_cutoff_hz,
+                                min_modulus_margin=rig.min_modulus_margin)
+    values = tuple(float(v) for v in params)
+    if not verdict.stable:
+        return Decision(False, verdict.reason, names, values, verdict.modulus_margin)
+    return Decision(True, f"retuned from f1 {omega_n_rad_s / (2 * math.pi):.1f} Hz, "
+                          f"modulus margin {verdict.modulus_margin:.3f}",
+                    names, values, verdict.modulus_margin)
