@@ -9,9 +9,12 @@ from typing import Mapping
 
 import numpy as np
 
-from .bag import BagReader
+from nanopos_controller.metrics import rms
 
-__all__ = ["AxisSummary", "RunSummary", "summarize", "read_axes"]
+from .bag import BagReader
+from .pipeline import run_truth_tuned
+
+__all__ = ["AxisSummary", "RunSummary", "summarize", "read_axes", "compare_with_truth"]
 
 
 @dataclasses.dataclass
@@ -31,6 +34,9 @@ class AxisSummary:
     tracking_max_v: float = math.nan
     real_time_factor: float = math.nan
     deadline_misses: int = 0
+    sensor_v: np.ndarray | None = None
+    tuning_blocks: list = dataclasses.field(default_factory=list)   # blocks of accepted tunings
+    versus_truth: list = dataclasses.field(default_factory=list)    # (window, t0, t1, rms_v)
 
     @property
     def duration_s(self) -> float:
@@ -77,6 +83,9 @@ class RunSummary:
                 lines.append(f"      refused t={time_s:.4f} s: {reason}")
             lines.append(f"    tracking error y - r: RMS {axis.tracking_rms_v * 1e3:.3f} mV, "
                          f"max |e| {axis.tracking_max_v * 1e3:.3f} mV")
+            for window, t0, t1, rms_v in axis.versus_truth:
+                lines.append(f"    y against the truth-tuned loop, {window} "
+                             f"({t0:.3f}-{t1:.3f} s): RMS {rms_v * 1e6:.2f} uV")
         if self.bag_dir is not None:
             lines.append(f"  recording: {self.bag_dir} ({sum(self.messages.values())} messages"
                          f"{'' if self.recording_complete else ', INCOMPLETE'})")
@@ -91,6 +100,7 @@ def read_axes(bag_dir: pathlib.Path):
     axes: dict[str, AxisSummary] = {}
     counts: dict[str, int] = {}
     errors: dict[str, list] = {}
+    sensor: dict[str, list] = {}
     truth_f1: dict[str, list] = {}
     for topic, type_name, log_ns, msg in reader.messages():
         counts[topic] = counts.get(topic, 0) + 1
@@ -109,6 +119,7 @@ def read_axes(bag_dir: pathlib.Path):
             axis.sample_time_s = msg.sample_time_s
             errors.setdefault(namespace, []).append(
                 np.asarray(msg.sensor_v) - np.asarray(msg.reference))
+            sensor.setdefault(namespace, []).append(np.asarray(msg.sensor_v))
         elif leaf == "truth":
             f1_hz = msg.omega_n_rad_s[0] / (2 * math.pi)
             time_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
@@ -125,6 +136,7 @@ def read_axes(bag_dir: pathlib.Path):
         elif leaf == "tuning":
             if msg.accepted:
                 axis.tunings_accepted += 1
+                axis.tuning_blocks.append(msg.block)
             else:
                 time_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
                 axis.tunings_refused.append((time_s, msg.reason))
@@ -138,7 +150,31 @@ def read_axes(bag_dir: pathlib.Path):
         e = np.concatenate(chunks)
         axes[namespace].tracking_rms_v = float(np.sqrt(np.mean(e**2)))
         axes[namespace].tracking_max_v = float(np.max(np.abs(e)))
+    for namespace, chunks in sensor.items():
+        axes[namespace].sensor_v = np.concatenate(chunks)
     return axes, counts, reader
+
+
+def compare_with_truth(axis: AxisSummary, scenario, namespace: str) -> None:
+    """RMS of the recorded y against the truth-tuned loop (same reference, plant, noise) before
+    the first plant change, after it until the first retune applied after it, and after that
+    (seed 000, Table III's reference loop)."""
+    rig = scenario.rigs[namespace]
+    if axis.sensor_v is None or not rig.events or rig.values["scheme"] == "open_loop":
+        return
+    truth = run_truth_tuned(scenario, namespace).sensor_v
+    n = min(truth.size, axis.sensor_v.size)
+    e = axis.sensor_v[:n] - truth[:n]
+    t_s = rig.sample_time_s
+    event = int(math.ceil(rig.events[0].time_s / t_s - 1e-9))
+    applied = [(b + 1) * rig.block_size for b in axis.tuning_blocks
+               if (b + 1) * rig.block_size > event]
+    retune = min(applied[0], n) if applied else n
+    for window, start, stop in (("before the change", 0, event),
+                                ("after it, before the retune", event, retune),
+                                ("after the retune", retune, n)):
+        if stop > start:
+            axis.versus_truth.append((window, start * t_s, stop * t_s, rms(e[start:stop])))
 
 
 def summarize(run_dir: pathlib.Path, bag_dir: pathlib.Path | None, scenario, wall_s: float, *,
@@ -155,6 +191,8 @@ def summarize(run_dir: pathlib.Path, bag_dir: pathlib.Path | None, scenario, wal
             problems.append(str(err))
             complete = False
         for namespace, rig in scenario.rigs.items():
+            if namespace in axes:
+                compare_with_truth(axes[namespace], scenario, namespace)
             expected = rig.total_blocks
             got = axes.get(namespace, AxisSummary(namespace)).blocks
             if expected and got != expected and not interrupted:

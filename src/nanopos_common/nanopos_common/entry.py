@@ -32,7 +32,8 @@ def run_node(build: Callable[[], object], args=None) -> int:
     """Run a node: ``build()`` returns a node; its ``spin()`` runs it (``spin_with_timeout`` if it
     has none) and ``close()`` is called if present.
 
-    A ``ValueError`` while building (invalid parameters) is printed as one line and exits 2.
+    A ``ValueError`` while building (invalid parameters) is printed as one line and exits 2;
+    an error while running propagates with its traceback.
     SIGTERM is handled like Ctrl-C so that nodes finish their work (a recorder its file).
     """
     # rclpy's own handler would shut the context down at once; ours lets close() still spin
@@ -41,12 +42,13 @@ def run_node(build: Callable[[], object], args=None) -> int:
     signal.signal(signal.SIGTERM, _interrupt)
     node = None
     try:
-        node = build()
+        try:
+            node = build()
+        except ValueError as err:
+            print(f"error: {err}", file=sys.stderr)
+            return 2
         getattr(node, "spin", lambda: spin_with_timeout(node))()
         return 0
-    except ValueError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
     finally:

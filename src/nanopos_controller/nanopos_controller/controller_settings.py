@@ -6,7 +6,7 @@ from typing import Any, Mapping
 
 from nanopos_common.schema import Parameter
 
-from .retune import RULES, EstimateBounds, RigContext
+from .retune import RULES, EstimateBounds, Retuner, RigContext
 
 __all__ = ["CONTROLLER_PARAMETERS", "controller_settings", "ControllerSettings"]
 
@@ -42,6 +42,16 @@ class ControllerSettings:
         self.bounds = EstimateBounds(values["min_frequency_hz"], values["max_frequency_hz"],
                                      values["min_zeta"], values["max_zeta"], values["min_sigma"],
                                      values["max_sigma"])
+
+    def configure(self, retuner: Retuner | None = None) -> Retuner:
+        """A retuner with these settings, or ``retuner`` reconfigured (keeping its history)."""
+        options = dict(auto_retune=self.auto_retune,
+                       min_retune_interval_s=self.min_retune_interval_s, rig=self.rig,
+                       bounds=self.bounds)
+        if retuner is None:
+            return Retuner(self.scheme, **options)
+        retuner.configure(self.scheme, **options)
+        return retuner
 
 
 def _fail(key, value, why):

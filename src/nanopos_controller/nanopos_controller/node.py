@@ -1,14 +1,12 @@
 """The ``controller`` node: retunes the rig's control law from the estimator's estimates.
 
-On every converged ``estimate`` it answers with one ``ControllerTuning`` on ``tuning``: accepted
-(the rig applies it at its next block boundary) or refused with the reason (estimate out of
-bounds or not finite, rule failed, predicted loop unstable or short of margin, rate limit,
-``auto_retune`` off). In lockstep the rig waits for that answer. ``~/retune``
-(std_srvs/Trigger) recomputes a tuning from the last converged estimate on demand.
+On every converged ``estimate`` it answers with one ``ControllerTuning`` on ``tuning``
+(``retune.Retuner``): accepted (the rig applies it at its next block boundary) or refused with
+the reason (estimate out of bounds or not finite, rule failed, predicted loop unstable or short
+of margin, rate limit, ``auto_retune`` off). In lockstep the rig waits for that answer.
+``~/retune`` (std_srvs/Trigger) recomputes a tuning from the last converged estimate.
 """
 from __future__ import annotations
-
-import math
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
@@ -33,64 +31,52 @@ def _seconds(stamp) -> float:
 class Controller(Node):
     def __init__(self):
         super().__init__("controller")
-        declare_schema(self, CONTROLLER_PARAMETERS, controller_settings)
+        values = declare_schema(self, CONTROLLER_PARAMETERS, controller_settings)
+        self.retuner = controller_settings(values).configure()
+        self.add_post_set_parameters_callback(self._on_parameters_set)
         self.tuning_pub = self.create_publisher(ControllerTuning, "tuning", LATCHED)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "diagnostics", DEFAULT)
         self.create_subscription(ParameterEstimate, "estimate", self._on_estimate, EVENTS)
         self.create_service(Trigger, "~/retune", self._on_retune)
         self.last_estimate: ParameterEstimate | None = None
-        self.last_accepted_s = -math.inf
         self.counts = {"accepted": 0, "refused": 0}
-        self.last_reason = ""
 
-    def _settings(self):
-        return controller_settings(parameter_values(self, CONTROLLER_PARAMETERS))
+    def _on_parameters_set(self, _parameters):
+        controller_settings(parameter_values(self, CONTROLLER_PARAMETERS)).configure(self.retuner)
 
     def _on_estimate(self, msg: ParameterEstimate):
         if not msg.converged:
             return
         self.last_estimate = msg
-        settings = self._settings()
-        now_s = _seconds(msg.header.stamp)
-        if not settings.auto_retune:
-            decision = Decision(False, "auto_retune is off")
-        elif now_s - self.last_accepted_s < settings.min_retune_interval_s:
-            decision = Decision(False, f"rate limit: last retune {now_s - self.last_accepted_s:.4f}"
-                                       f" s ago (min_retune_interval_s "
-                                       f"{settings.min_retune_interval_s:g})")
-        else:
-            decision = decide(settings.scheme, msg.omega_n_rad_s, msg.zeta, msg.sigma,
-                              rig=settings.rig, bounds=settings.bounds)
-        self._publish(settings.scheme, msg, decision)
+        decision = self.retuner.answer(msg.omega_n_rad_s, msg.zeta, msg.sigma,
+                                       _seconds(msg.header.stamp))
+        self._publish(msg, decision)
 
-    def _publish(self, scheme: str, estimate: ParameterEstimate, decision: Decision):
-        tuning = ControllerTuning(block=estimate.block, scheme=scheme, accepted=decision.accepted,
-                                  reason=decision.reason, names=list(decision.names),
-                                  values=list(decision.values), estimate=estimate)
+    def _publish(self, estimate: ParameterEstimate, decision: Decision):
+        tuning = ControllerTuning(block=estimate.block, scheme=self.retuner.scheme,
+                                  accepted=decision.accepted, reason=decision.reason,
+                                  names=list(decision.names), values=list(decision.values),
+                                  estimate=estimate)
         tuning.header.stamp = estimate.header.stamp
         tuning.header.frame_id = self.get_namespace()
         self.tuning_pub.publish(tuning)
+        self.counts["accepted" if decision.accepted else "refused"] += 1
         if decision.accepted:
-            self.last_accepted_s = _seconds(estimate.header.stamp)
-            self.counts["accepted"] += 1
             self.get_logger().info(f"block {estimate.block}: {decision.reason}")
         else:
-            self.counts["refused"] += 1
-            self.get_logger().warning(f"block {estimate.block}: tuning refused: {decision.reason}")
-        self.last_reason = decision.reason
+            self.get_logger().warning(f"block {estimate.block}: refused: {decision.reason}")
         self.diagnostics_pub.publish(diagnostic_array(
             estimate.header.stamp, f"{self.get_namespace().rstrip('/')}/controller",
-            {**self.counts, "last_reason": self.last_reason}))
+            {**self.counts, "last_reason": decision.reason}))
 
     def _on_retune(self, request, response):
         if self.last_estimate is None:
             response.success, response.message = False, "no converged estimate yet"
             return response
-        settings = self._settings()
         estimate = self.last_estimate
-        decision = decide(settings.scheme, estimate.omega_n_rad_s, estimate.zeta, estimate.sigma,
-                          rig=settings.rig, bounds=settings.bounds)
-        self._publish(settings.scheme, estimate, decision)
+        decision = decide(self.retuner.scheme, estimate.omega_n_rad_s, estimate.zeta,
+                          estimate.sigma, rig=self.retuner.rig, bounds=self.retuner.bounds)
+        self._publish(estimate, decision)
         response.success, response.message = decision.accepted, decision.reason
         return response
 

@@ -16,7 +16,8 @@ from . import irc
 from .kernels import get_law
 from .stability import DEFAULT_MIN_MODULUS_MARGIN, check_closed_loop
 
-__all__ = ["RigContext", "EstimateBounds", "Decision", "tuning_rule", "decide", "RULES"]
+__all__ = ["RigContext", "EstimateBounds", "Decision", "tuning_rule", "decide", "RULES",
+           "Retuner"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -108,3 +109,35 @@ def decide(scheme: str, omega_n_rad_s: float, zeta: float, sigma: float, *,
     return Decision(True, f"retuned from f1 {omega_n_rad_s / (2 * math.pi):.1f} Hz, "
                           f"modulus margin {verdict.modulus_margin:.3f}",
                     names, values, verdict.modulus_margin)
+
+
+class Retuner:
+    """The controller node's answer to each converged estimate, without ROS: ``auto_retune``,
+    a rate limit in simulation time between accepted retunes, then ``decide``."""
+
+    def __init__(self, scheme: str, *, auto_retune: bool = True,
+                 min_retune_interval_s: float = 0.0, rig: RigContext = RigContext(),
+                 bounds: EstimateBounds = EstimateBounds()):
+        self.configure(scheme, auto_retune=auto_retune,
+                       min_retune_interval_s=min_retune_interval_s, rig=rig, bounds=bounds)
+        self.last_accepted_s = -math.inf
+
+    def configure(self, scheme: str, *, auto_retune: bool, min_retune_interval_s: float,
+                  rig: RigContext, bounds: EstimateBounds) -> None:
+        tuning_rule(scheme)
+        self.scheme, self.auto_retune = scheme, auto_retune
+        self.min_retune_interval_s, self.rig, self.bounds = min_retune_interval_s, rig, bounds
+
+    def answer(self, omega_n_rad_s: float, zeta: float, sigma: float, time_s: float) -> Decision:
+        """The decision for a converged estimate available at simulation time ``time_s``."""
+        if not self.auto_retune:
+            return Decision(False, "auto_retune is off")
+        since_s = time_s - self.last_accepted_s
+        if since_s < self.min_retune_interval_s:
+            return Decision(False, f"rate limit: last retune {since_s:.4f} s ago "
+                                   f"(min_retune_interval_s {self.min_retune_interval_s:g})")
+        decision = decide(self.scheme, omega_n_rad_s, zeta, sigma, rig=self.rig,
+                          bounds=self.bounds)
+        if decision.accepted:
+            self.last_accepted_s = time_s
+        return decision

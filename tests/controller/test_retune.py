@@ -1,0 +1,70 @@
+"""Retuning decisions: bounds, non-finite estimates, unstable loops, rate limit, auto_retune."""
+import math
+
+import pytest
+
+from nanopos_controller.controller_settings import controller_settings
+from nanopos_controller.retune import EstimateBounds, Retuner, RigContext, decide
+
+W_X = 2 * math.pi * 716.2
+
+
+def test_nominal_estimate_is_accepted_with_the_irc_gains():
+    decision = decide("irc", W_X, 0.011, 3200.0)
+    assert decision.accepted and decision.modulus_margin > 0.1
+    assert decision.names[:3] == ("k_d", "d", "k_t")
+    assert all(math.isfinite(v) for v in decision.values)
+
+
+@pytest.mark.parametrize("omega, zeta, sigma, why", [
+    (float("nan"), 0.011, 3200.0, "not finite"),
+    (W_X, float("inf"), 3200.0, "not finite"),
+    (2 * math.pi * 20.0, 0.011, 3200.0, "f1"),
+    (W_X, 0.6, 3200.0, "zeta"),
+    (W_X, 0.011, -3.0, "sigma"),
+])
+def test_out_of_bounds_estimates_are_refused(omega, zeta, sigma, why):
+    decision = decide("irc", omega, zeta, sigma)
+    assert not decision.accepted and why in decision.reason and not decision.values
+
+
+def test_a_loop_without_margin_is_refused():
+    """Slow DAQ filters leave eq. 16's loop unstable: refused with the check's reason."""
+    rig = RigContext(reconstruction_cutoff_hz=1000.0, anti_aliasing_cutoff_hz=1000.0)
+    decision = decide("irc", W_X, 0.011, 3200.0, rig=rig)
+    assert not decision.accepted and decision.reason
+
+
+def test_retuner_rate_limit_and_switch():
+    retuner = Retuner("irc", min_retune_interval_s=0.01)
+    assert retuner.answer(W_X, 0.011, 3200.0, 0.100).accepted
+    limited = retuner.answer(W_X, 0.011, 3200.0, 0.105)
+    assert not limited.accepted and "rate limit" in limited.reason
+    assert retuner.answer(W_X, 0.011, 3200.0, 0.111).accepted
+    off = Retuner("irc", auto_retune=False).answer(W_X, 0.011, 3200.0, 0.0)
+    assert not off.accepted and "auto_retune" in off.reason
+
+
+def test_settings_configure_bounds_and_context():
+    settings = controller_settings({"max_frequency_hz": 600.0, "sample_rate_hz": 50000.0})
+    retuner = settings.configure()
+    assert retuner.rig.sample_time_s == pytest.approx(2e-5)
+    assert not retuner.answer(W_X, 0.011, 3200.0, 0.0).accepted
+
+
+@pytest.mark.parametrize("values, key", [
+    ({"scheme": "pid"}, "scheme"), ({"auto_retune": "yes"}, "auto_retune"),
+    ({"sample_rate_hz": 0.0}, "sample_rate_hz"), ({"min_zeta": float("nan")}, "min_zeta"),
+    ({"min_frequency_hz": 900.0, "max_frequency_hz": 800.0}, "min_frequency_hz"),
+    ({"max_zeta": 1.5}, "max_zeta"), ({"min_retune_interval_s": -1.0}, "min_retune_interval_s"),
+    ({"anti_aliasing_cutoff_hz": 20000.0}, "anti_aliasing_cutoff_hz"),
+    ({"dac_min_v": 5.0, "dac_max_v": -5.0}, "dac_min_v"), ({"gain": 1.0}, "gain"),
+])
+def test_bad_controller_parameters(values, key):
+    with pytest.raises(ValueError) as err:
+        controller_settings(values)
+    assert key in str(err.value) and "\n" not in str(err.value)
+
+
+def test_bounds_object_reports_reason():
+    assert EstimateBounds().check(W_X, 0.011, 3200.0) == ""
