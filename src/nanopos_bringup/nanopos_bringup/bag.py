@@ -16,7 +16,8 @@ import time
 
 import yaml
 from mcap.exceptions import McapError
-from mcap.reader import NonSeekingReader
+from mcap.records import Channel, Message, Schema
+from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 from mcap_ros2.decoder import DecoderFactory
 
@@ -25,7 +26,7 @@ from .msgdefs import full_definition, starts_with_stamp
 __all__ = ["BagWriter", "TopicInfo", "header_stamp_ns", "write_metadata", "mcap_path",
            "BagReader"]
 
-_CHUNK_BYTES = 256 * 1024
+_CHUNK_BYTES = 64 * 1024
 
 
 @dataclasses.dataclass
@@ -163,20 +164,32 @@ class BagReader:
         self.count = 0
 
     def messages(self, topics=None, *, decode: bool = True):
-        """``(topic, type, log_time_ns, message)`` for each message (raw CDR bytes when
-        ``decode`` is False)."""
+        """``(topic, type, log_time_ns, message)`` for each message in file order (raw CDR
+        bytes when ``decode`` is False)."""
         wanted = None if topics is None else set(topics)
+        schemas, channels, decoders = {}, {}, {}
+        factory = DecoderFactory()
         with open(self.path, "rb") as stream:
-            reader = NonSeekingReader(stream, decoder_factories=[DecoderFactory()])
-            iterator = (reader.iter_decoded_messages() if decode else reader.iter_messages())
             try:
-                for item in iterator:
-                    schema, channel, message = item[0], item[1], item[2]
-                    if wanted is not None and channel.topic not in wanted:
-                        continue
-                    self.count += 1
-                    payload = item[3] if decode else message.data
-                    yield channel.topic, schema.name, message.log_time, payload
-            except (McapError, EOFError, struct.error, ValueError) as err:
+                for record in StreamReader(stream, skip_magic=False).records:
+                    if isinstance(record, Schema):
+                        schemas[record.id] = record
+                    elif isinstance(record, Channel):
+                        channels[record.id] = record
+                    elif isinstance(record, Message):
+                        channel = channels[record.channel_id]
+                        if wanted is not None and channel.topic not in wanted:
+                            continue
+                        schema = schemas[channel.schema_id]
+                        payload = record.data
+                        if decode:
+                            if channel.id not in decoders:
+                                decoders[channel.id] = factory.decoder_for(
+                                    channel.message_encoding, schema)
+                            payload = decoders[channel.id](record.data)
+                        self.count += 1
+                        yield channel.topic, schema.name, record.log_time, payload
+            except (McapError, EOFError, struct.error, KeyError) as err:
                 self.complete = False
-                self.problem = f"recording ends early after {self.count} messages ({err})"
+                self.problem = (f"recording ends early after {self.count} messages "
+                                f"({type(err).__name__}: a torn last chunk or no summary)")

@@ -3,7 +3,11 @@
     nanopos run PACKAGE EXECUTABLE [--ros-args ...]   as ``ros2 run``
     nanopos launch SCENARIO [--duration S] [--record DIR | --no-record] [--domain-id N]
     nanopos record [-o DIR] [--all | TOPIC ...]
+    nanopos replay RUN [--rate R] [--clock] [--loop] [--topics T ...] [--remap a:=b]
+                       [--start-offset S] [--lockstep PEER]
     nanopos topic list [-t] | info TOPIC [-v] | echo TOPIC [...] | hz TOPIC [...]
+    nanopos node list
+    nanopos param get NODE NAME | set NODE NAME VALUE
 """
 from __future__ import annotations
 
@@ -71,6 +75,56 @@ def _cmd_record(args) -> int:
     return 0  # not reached
 
 
+def _cmd_replay(args) -> int:
+    import rclpy
+
+    from .replay import ReplayOptions, parse_remap, replay
+
+    options = ReplayOptions(rate=args.rate, clock=args.clock, loop=args.loop,
+                            topics=tuple(args.topics or ()),
+                            remap=tuple(parse_remap(r) for r in args.remap or ()),
+                            start_offset_s=args.start_offset,
+                            lockstep=tuple(args.lockstep or ()))
+    from .launch import node_environment
+
+    os.environ.update({k: v for k, v in node_environment().items()
+                       if k.startswith("ROS_") or k == "RMW_IMPLEMENTATION"})
+    rclpy.init()
+    try:
+        replay(args.recording, options)
+        return 0
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        rclpy.try_shutdown()
+
+
+def _cmd_node(args) -> int:
+    import rclpy
+
+    from . import graph
+
+    rclpy.init()
+    try:
+        return graph.list_nodes()
+    finally:
+        rclpy.try_shutdown()
+
+
+def _cmd_param(args) -> int:
+    import rclpy
+
+    from . import graph
+
+    rclpy.init()
+    try:
+        if args.param_command == "get":
+            return graph.get_parameter(args.node, args.name)
+        return graph.set_parameter(args.node, args.name, args.value)
+    finally:
+        rclpy.try_shutdown()
+
+
 def _cmd_topic(args) -> int:
     import rclpy
 
@@ -115,6 +169,35 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("--all", action="store_true", help="every topic, also those that appear later")
     rec.add_argument("topics", nargs="*")
     rec.set_defaults(func=_cmd_record)
+
+    rep = commands.add_parser("replay", help="re-publish a recording with its timing")
+    rep.add_argument("recording", help="a recording folder or its .mcap file")
+    rep.add_argument("--rate", type=float, default=1.0, help="speed factor on recorded time")
+    rep.add_argument("--clock", action="store_true", help="publish /clock from the recording")
+    rep.add_argument("--loop", action="store_true", help="start over at the end")
+    rep.add_argument("--topics", nargs="+", help="replay only these topics")
+    rep.add_argument("--remap", action="append", metavar="OLD:=NEW", help="publish OLD as NEW")
+    rep.add_argument("--start-offset", type=float, default=0.0, metavar="S",
+                     help="skip the first S seconds")
+    rep.add_argument("--lockstep", action="append", metavar="PEER",
+                     help="after each sensor block wait for PEER's answer (estimator, supervisor)")
+    rep.set_defaults(func=_cmd_replay)
+
+    nod = commands.add_parser("node", help="inspect live nodes")
+    nod_sub = nod.add_subparsers(dest="node_command", required=True)
+    nod_sub.add_parser("list")
+    nod.set_defaults(func=_cmd_node)
+
+    par = commands.add_parser("param", help="get or set a live node's parameter")
+    par_sub = par.add_subparsers(dest="param_command", required=True)
+    get = par_sub.add_parser("get")
+    get.add_argument("node")
+    get.add_argument("name")
+    put = par_sub.add_parser("set")
+    put.add_argument("node")
+    put.add_argument("name")
+    put.add_argument("value", help="YAML value, as ros2 param set takes it")
+    par.set_defaults(func=_cmd_param)
 
     top = commands.add_parser("topic", help="inspect live topics")
     sub = top.add_subparsers(dest="topic_command", required=True)

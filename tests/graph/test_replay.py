@@ -1,0 +1,101 @@
+"""Replay: a recorded run's sensor blocks replayed in lockstep into a fresh estimator give the
+recorded estimates field by field; timed replay follows the recording's clock; a recording
+cut short replays as far as it goes."""
+import math
+import os
+import subprocess
+import time
+
+import pytest
+
+from nanopos_bringup.bag import BagReader
+from nanopos_bringup.launch import launch
+from nanopos_bringup.messages import to_plain
+from nanopos_bringup.scenario import load_scenario
+
+pytestmark = [pytest.mark.graph, pytest.mark.timeout(240)]
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    run_dir = tmp_path_factory.mktemp("replay") / "run"
+    summary = launch(load_scenario("payload_up").with_duration(0.15), run_dir=run_dir,
+                     domain_id=40 + os.getpid() % 20, out=None)
+    assert summary.ok, summary.format()
+    return run_dir
+
+
+def _comparable(message):
+    """Every field, with NaN (the running values before a window has any) made comparable."""
+    return {k: ("nan" if isinstance(v, float) and math.isnan(v) else v)
+            for k, v in to_plain(message).items()}
+
+
+def _wait_for(path, text, proc, timeout_s=60):
+    deadline = time.monotonic() + timeout_s
+    while text not in (path.read_text() if path.exists() else ""):
+        assert time.monotonic() < deadline and proc.poll() is None, text
+        time.sleep(0.1)
+
+
+def test_lockstep_replay_into_a_fresh_estimator_reproduces_the_estimates(
+        recorded, processes, tmp_path):
+    out_bag = tmp_path / "again"
+    recorder_log = tmp_path / "recorder.log"
+    recorder = processes.node(
+        "nanopos_bringup", "recorder", "-p", f"output_dir:={out_bag}",
+        "-p", "topics:=[/x/estimate]", "-p", "types:=[nanopos_interfaces/msg/ParameterEstimate]",
+        stdout=open(recorder_log, "w"))
+    _wait_for(recorder_log, "recording 1 topics", recorder)
+    estimator = processes.node("nanopos_estimator", "estimator", "-r", "__ns:=/x",
+                               "--params-file", str(recorded / "params" / "x.estimator.yaml"))
+    replay = processes.nanopos("replay", str(recorded / "bag"), "--topics", "/x/sensor",
+                               "--lockstep", "estimator")
+    out, _ = replay.communicate(timeout=120)
+    assert replay.returncode == 0, out
+    assert "replay finished: 150 messages" in out
+    estimator.send_signal(2)
+    estimator.wait(20)
+    recorder.send_signal(2)
+    recorder.wait(20)
+    original = [_comparable(m) for _, _, _, m in
+                BagReader(recorded / "bag").messages(["/x/estimate"])]
+    again = [_comparable(m) for _, _, _, m in BagReader(out_bag).messages(["/x/estimate"])]
+    assert len(original) == 150 and any(m["converged"] for m in original)
+    assert again == original
+
+
+def test_timed_replay_with_clock_at_rate(recorded, processes, python, tmp_path):
+    replay = processes.nanopos("replay", str(recorded / "bag"), "--rate", "0.5", "--clock",
+                               "--loop", "--topics", "/x/sensor", "/x/truth")
+    echo = subprocess.run([python, "-m", "nanopos_bringup.cli", "topic", "hz", "/x/sensor",
+                           "--duration", "4"], env=processes.env, capture_output=True,
+                          text=True, timeout=60)
+    clock = subprocess.run([python, "-m", "nanopos_bringup.cli", "topic", "echo", "/clock",
+                            "--once"], env=processes.env, capture_output=True, text=True,
+                           timeout=60)
+    assert replay.poll() is None      # --loop keeps going until stopped
+    assert "clock:" in clock.stdout and "sec: 0" in clock.stdout
+    lines = [line for line in echo.stdout.splitlines() if "average rate" in line]
+    wall_hz = float(lines[-1].split()[2])
+    assert 350 < wall_hz < 650        # 1000 blocks per simulated second at half speed
+
+
+def test_replay_of_a_truncated_recording_says_so(recorded, processes, tmp_path):
+    cut = tmp_path / "cut.mcap"
+    source = next((recorded / "bag").glob("*.mcap"))
+    data = source.read_bytes()
+    cut.write_bytes(data[: len(data) * 2 // 3])
+    replay = processes.nanopos("replay", str(cut), "--rate", "20")
+    out, _ = replay.communicate(timeout=120)
+    assert replay.returncode == 0, out
+    assert "recording ends early" in out and "replay finished" in out
+
+
+def test_replay_rejects_bad_options(processes, recorded):
+    proc = processes.nanopos("replay", str(recorded / "bag"), "--rate", "0")
+    out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 2 and "--rate must be > 0" in out
+    proc = processes.nanopos("replay", "/no/such/recording")
+    out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 2 and "no such file" in out
