@@ -69,11 +69,12 @@ def list_topics(show_types: bool = False, out=sys.stdout) -> int:
 def topic_info(topic: str, verbose: bool = False, out=sys.stdout) -> int:
     node = _node("nanopos_topic_info")
     try:
-        _discover(node)
-        types = dict(node.get_topic_names_and_types()).get(topic)
-        if not types:
+        try:
+            types = [_topic_type(node, topic, wait_s=5.0)]
+        except ValueError:
             print(f"Unknown topic '{topic}'", file=sys.stderr)
             return 1
+        _discover(node, 0.5)   # let every endpoint of the topic show up
         publishers = node.get_publishers_info_by_topic(topic)
         subscribers = node.get_subscriptions_info_by_topic(topic)
         print(f"Type: {', '.join(types)}", file=out)

@@ -38,7 +38,8 @@ Readings of the paper settled here
   ``sigma = 1 / r(A)``, ``omega_n = r(C / A)``, ``zeta = B / (2 r(A C))``. Where the
   least-squares solution is non-physical (``A <= 0`` or ``C / A <= 0``) the EWMAs of eq. 12 then
   see negative values instead of complex ones, so that the conditions ``Z_sigma > 0`` and
-  ``Z_zeta > 0`` of eq. 14 carry meaning.
+  ``Z_zeta > 0`` of eq. 14 carry meaning; eq. 14 also requires ``Z_omega_n > 0``, which the
+  printed ``omega_n = sqrt(C / A)`` takes for granted.
 * The EWMAs start (``i = 1``) at the first sample of a window whose 3 x 3 system is solvable
   (the third sample after the window start). They are initialised as printed,
   ``Z(1) = X(1)`` and ``S(1) = X(1)``; eq. 13 uses ``Z(i)`` of the same sample. With
@@ -70,9 +71,13 @@ Departures from the paper (``variant="refined"``, the default)
 * ``zeta_tolerance``: eq. 14 also requires ``S_zeta / Z_zeta`` (eqs. 12-13 on zeta) to be
   small. A window whose omega_n has settled while zeta still swings is still being pulled by
   the higher modes; this removes most estimates off by more than 1 % on a triangle.
-* Criterion constants ``lambda_1 = lambda_2 = 0.3``, ``delta = 2e-3``: the floor of
-  ``S(1) = X(1)`` is the 36th EWMA update, 38 samples or 1.27 ms at 30 kHz (one period of the
-  716 Hz mode is 1.40 ms).
+* Criterion constants ``lambda_1 = 0.2``, ``lambda_2 = 0.35``, ``delta = 2e-3``. While the
+  running estimate drifts by ``r`` per sample, ``Z`` lags it by ``r (1 - lambda_1) / lambda_1``,
+  so eq. 14 admits a drift of up to ``delta lambda_1 / (1 - lambda_1)`` per sample (0.05 %,
+  1.5 % per ms, here); a larger ``lambda_1`` lets windows pass at a turning point of the slow
+  swing the higher modes impose on the estimate (on a noiseless triangle, omega_n off by up to
+  3.7 % with ``lambda_1 = 0.3``). The floor of ``S(1) = X(1)`` is the 30th EWMA update, 32
+  samples or 1.07 ms at 30 kHz (one period of the 716 Hz mode is 1.40 ms).
 
 ``variant="paper"`` selects the method as printed: order 2, trapezoidal rule, linear input, no
 zeta, excitation or misfit check, and ``lambda_1 = lambda_2 = 0.5``, ``delta = 1e-3``. The
@@ -131,7 +136,7 @@ _CAUSE_NAMES = ("accepted", "timeout", "unexcited", "misfit", "non_finite", "req
 _N_OUT = 8
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _repeated_integral(moments, order, power, t, current):
     """``int^order (t**power x)`` at window time ``t`` from the moments of ``x``.
 
@@ -154,7 +159,7 @@ def _repeated_integral(moments, order, power, t, current):
     return total / factorial
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _integrate_moments(state, uk, yk, t, history, adams_moulton, zero_order, order):
     """Advance the moments of ``y`` and ``u`` from window time ``t - 1`` to ``t`` (samples)."""
     if adams_moulton and history >= 3:
@@ -186,7 +191,7 @@ def _integrate_moments(state, uk, yk, t, history, adams_moulton, zero_order, ord
         power_before *= t - 1.0
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _solve_normal_equations(p11, p12, p13, p22, p23, p33, r1, r2, r3):
     """``(solvable, A, B, C)`` of eq. 10, scaled to a unit diagonal and solved by cofactors."""
     if not (p11 > 0.0 and p22 > 0.0 and p33 > 0.0):
@@ -212,16 +217,16 @@ def _solve_normal_equations(p11, p12, p13, p22, p23, p33, r1, r2, r3):
     a = d1 * (c11 * b1 + c12 * b2 + c13 * b3) / det
     b = d2 * (c12 * b1 + c22 * b2 + c23 * b3) / det
     c = d3 * (c13 * b1 + c23 * b2 + c33 * b3) / det
-    solvable = a != 0.0 and c != 0.0 and math.isfinite(a + b + c)
+    solvable = a * c != 0.0 and math.isfinite(a + b + c) and math.isfinite(c / a)
     return solvable, a, b, c
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _signed_root(x):
     return math.copysign(math.sqrt(abs(x)), x)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _open_window(state, istate):
     for j in range(_WINDOW_FIRST, _WINDOW_LAST):
         state[j] = 0.0
@@ -229,7 +234,7 @@ def _open_window(state, istate):
     istate[_COUNT] = 0
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _reinitiate(state, istate, cause, sample):
     istate[_LAST_CAUSE] = cause
     istate[_LAST_SAMPLE] = sample
@@ -237,14 +242,14 @@ def _reinitiate(state, istate, cause, sample):
     _open_window(state, istate)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _estimate_block(u, y, weights, int_settings, state, istate, out):
     """Run the estimator over one block, updating ``state``/``istate`` in place.
 
     ``weights = [lambda_1, lambda_2, delta, max_misfit, zeta_tolerance, min_excitation]``
-    (negative: check off); ``int_settings = [T_r in samples, Adams-Moulton (1) or trapezoidal (0), zero-order
-    (1) or linear (0) input hold, integration order]``. Accepted estimates go to the rows of
-    ``out``; returns their number.
+    (negative: check off); ``int_settings = [T_r in samples, Adams-Moulton (1) or trapezoidal
+    (0), zero-order (1) or linear (0) input hold, integration order]``. Accepted estimates go
+    to the rows of ``out``; returns their number.
     """
     lambda_1, lambda_2, delta = weights[0], weights[1], weights[2]
     max_misfit, zeta_tolerance, min_excitation = weights[3], weights[4], weights[5]
@@ -328,8 +333,9 @@ def _estimate_block(u, y, weights, int_settings, state, istate, out):
                     state[_S2_ZETA] = (lambda_2 * (x_zeta - z) ** 2
                                        + (1.0 - lambda_2) * state[_S2_ZETA])
                 # Eq. 14, with the optional zeta condition.
-                ratio = math.sqrt(state[_S2_OMEGA]) / abs(state[_Z_OMEGA])
-                converged = ratio <= delta and state[_Z_SIGMA] > 0.0 and state[_Z_ZETA] > 0.0
+                ratio = math.sqrt(state[_S2_OMEGA]) / abs(state[_Z_OMEGA])  # inf if Z = 0
+                converged = (ratio <= delta and state[_Z_OMEGA] > 0.0 and state[_Z_SIGMA] > 0.0
+                             and state[_Z_ZETA] > 0.0)
                 if converged and zeta_tolerance >= 0.0:
                     converged = math.sqrt(state[_S2_ZETA]) <= zeta_tolerance * state[_Z_ZETA]
             if converged:
@@ -339,10 +345,10 @@ def _estimate_block(u, y, weights, int_settings, state, istate, out):
                 residual = max(0.0, inertial + b * b * p22 + c * c * p33
                                + 2.0 * (a * b * p12 + a * c * p13 + b * c * p23)
                                - 2.0 * (a * r1 + b * r2 + c * r3) + qq)
-                misfit = math.sqrt(residual / inertial)
+                misfit = math.sqrt(residual / inertial) if inertial > 0.0 else math.inf
                 excitation = math.sqrt(inertial / qq) if qq > 0.0 else math.inf
                 unexcited = min_excitation >= 0.0 and excitation < min_excitation
-                if unexcited or (max_misfit >= 0.0 and misfit > max_misfit):
+                if unexcited or (max_misfit >= 0.0 and not misfit <= max_misfit):
                     state[_LAST_MISFIT] = misfit
                     state[_LAST_EXCITATION] = excitation
                     _reinitiate(state, istate, _UNEXCITED if unexcited else _MISFIT, sample)
@@ -372,7 +378,7 @@ def _estimate_block(u, y, weights, int_settings, state, istate, out):
 # --- settings -----------------------------------------------------------------------------
 VARIANTS = {
     "refined": dict(integration="adams_moulton", input_hold="zero_order", integration_order=3,
-                    ewma_weight=0.3, ewmstd_weight=0.3, tolerance=2e-3, zeta_tolerance=0.2,
+                    ewma_weight=0.2, ewmstd_weight=0.35, tolerance=2e-3, zeta_tolerance=0.2,
                     min_excitation=3e-4, max_misfit=3e-3),
     "paper": dict(integration="trapezoidal", input_hold="linear", integration_order=2,
                   ewma_weight=0.5, ewmstd_weight=0.5, tolerance=1e-3, zeta_tolerance=None,
@@ -448,7 +454,10 @@ def make_settings(*, variant: str = "refined", reset_time_s: float = 0.015,
         a converged window; below it the window is refused. None disables the check.
     max_misfit : float or None
         Largest RMS equation error of eq. 9 at the solution relative to the RMS of ``A beta``
-        over a converged window; above it the window is refused. None disables the check.
+        over a converged window; above it the window is refused. None disables the check. The
+        default is set for ``integration_order=3``: at order 2 ``beta`` holds ``t**2 y``
+        itself, noise and higher modes unfiltered, and good windows leave about ten times the
+        misfit.
 
     Raises
     ------
@@ -463,7 +472,8 @@ def make_settings(*, variant: str = "refined", reset_time_s: float = 0.015,
             raise ValueError(f"unknown setting {key!r} (known: {known})")
         values[key] = value
     order = values["integration_order"]
-    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order not in (2, 3, 4):
+    if (isinstance(order, bool) or not isinstance(order, (int, np.integer))
+            or order not in (2, 3, 4)):
         raise ValueError(f"integration_order={order!r}: must be the integer 2, 3 or 4")
     return AlgebraicSettings(
         variant=variant,
