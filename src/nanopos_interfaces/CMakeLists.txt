@@ -11,6 +11,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ParameterEstimate.msg"
   "msg/ControllerTuning.msg"
   "msg/SupervisorMode.msg"
+  "msg/BlockScalars.msg"
   DEPENDENCIES std_msgs
 )
 

@@ -29,17 +29,19 @@ def test_lockstep_applies_a_tuning_at_the_next_block_boundary(processes, python,
                      "0.5", "--delay-s", "0.002", "--log", str(log)])
     rig = _rig(processes, "pacing:=lockstep", "duration_s:=0.04", "block_size:=30",
                "lockstep_peers:=[estimator, controller]", "wait_for_subscribers:=1",
+               "lockstep_timeout_s:=60.0",
                'reference:=\'{"kind": "sine", "amplitude_v": 0.2, "frequency_hz": 100}\'',
                "dac_bits:=0")
-    out, _ = rig.communicate(timeout=60)
+    out, _ = rig.communicate(timeout=90)
     assert rig.returncode == 0, out
+    assert "silent" not in out, out
     blocks = _blocks(log)
     assert [b["block"] for b in blocks] == list(range(40))
     assert [b["first_sample"] for b in blocks] == [30 * k for k in range(40)]
     for b in blocks:
         gain = 0.5 if b["block"] >= 11 else 1.0
         for u, r in zip(b["u"], b["r"]):
-            assert u == pytest.approx(gain * r, abs=1e-12), b["block"]
+            assert u == pytest.approx(gain * r, abs=1e-12), (b["block"], out)
 
 
 def test_lockstep_waits_for_a_slow_peer(processes, python, tmp_path):
@@ -114,6 +116,13 @@ def test_live_graph_tools_and_runtime_parameter_refusals(processes, python):
     assert "reason: initial" in truth and "length: 4" in truth
     field = run("topic", "echo", "/x/sensor", "--once", "--field", "sample_time_s")
     assert float(field.split()[0]) == pytest.approx(1 / 30000)
+    scalars = run("topic", "echo", "/x/scalars", "--count", "3", "--csv")
+    rows = scalars.strip().splitlines()
+    assert rows[0].startswith("header.stamp.sec,") and "tracking_error_v" in rows[0]
+    assert len(rows) == 4
+    assert "/x/rig" in run("node", "list")
+    assert "seed000_x" in run("param", "get", "/x/rig", "plant_preset")
+    assert "read-only" in run("param", "set", "/x/rig", "seed", "3")
     rate = run("topic", "hz", "/x/sensor", "--duration", "3")
     wall_hz = float(rate.strip().splitlines()[-2].split()[2])
     assert 800 < wall_hz < 1200    # 1 ms blocks in realtime pacing

@@ -90,6 +90,7 @@ NODE_SECTIONS: dict[str, NodeSection] = {
 # Topics of one axis and their types, relative to the axis namespace.
 GRAPH_TOPICS = {
     "sensor": "nanopos_interfaces/msg/SensorBlock",
+    "scalars": "nanopos_interfaces/msg/BlockScalars",
     "truth": "nanopos_interfaces/msg/ModalParameters",
     "estimate": "nanopos_interfaces/msg/ParameterEstimate",
     "tuning": "nanopos_interfaces/msg/ControllerTuning",

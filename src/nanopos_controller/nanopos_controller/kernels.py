@@ -14,12 +14,14 @@ from typing import Callable
 import numpy as np
 
 from . import irc, open_loop
+from . import conditional_pi2
 from .jit import jit
 
 __all__ = ["ControlLaw", "LAWS", "get_law", "control_step"]
 
 OPEN_LOOP_ID = 0
 IRC_ID = 1
+PI2_ID = 5
 
 
 @jit
@@ -29,6 +31,8 @@ def control_step(law_id, params, state, r, y):
         return open_loop.step(params, state, r, y)
     if law_id == IRC_ID:
         return irc.step(params, state, r, y)
+    if law_id == PI2_ID:
+        return conditional_pi2.step(params, state, r, y)
     return np.nan
 
 
@@ -69,6 +73,8 @@ LAWS = {
                             open_loop.STATE_SIZE, open_loop.default_params),
     "irc": ControlLaw("irc", IRC_ID, irc.PARAM_NAMES, irc.STATE_SIZE, irc.default_params,
                       irc.bumpless),
+    "pi2": ControlLaw("pi2", PI2_ID, conditional_pi2.PARAM_NAMES, conditional_pi2.STATE_SIZE,
+                      conditional_pi2.default_params, conditional_pi2.bumpless),
 }
 
 

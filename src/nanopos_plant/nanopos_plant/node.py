@@ -1,7 +1,8 @@
 """The ``rig`` node: the lab's real-time target, publishing the sample loop block by block.
 
 It owns the sample loop (``sample_loop.SampleLoop``) and never waits on ROS inside a block.
-Between blocks it publishes ``sensor``, ``truth`` (on change) and ``/clock``, applies the tunings
+Between blocks it publishes ``sensor``, ``scalars`` (the block's last samples and tracking
+error, for live plotters), ``truth`` (on change) and ``/clock``, applies the tunings
 and modes that arrived, and paces itself (DESIGN.md, Pacing):
 
 - ``lockstep``: after block k it waits until each peer in ``lockstep_peers`` has answered block
@@ -29,8 +30,8 @@ from nanopos_common.entry import run_node
 from nanopos_common.params import declare_schema
 from nanopos_common.qos import BLOCKS, DEFAULT, EVENTS, LATCHED
 from nanopos_controller.kernels import get_law
-from nanopos_interfaces.msg import (ControllerTuning, ModalParameters, ParameterEstimate,
-                                    SensorBlock, SupervisorMode)
+from nanopos_interfaces.msg import (BlockScalars, ControllerTuning, ModalParameters,
+                                    ParameterEstimate, SensorBlock, SupervisorMode)
 
 from .rig_settings import RIG_PARAMETERS, RUNTIME_PARAMETERS, build_loop, rig_settings
 
@@ -70,6 +71,7 @@ class Rig(Node):
         self.loop.warm_up()
         self.sensor_pub = self.create_publisher(SensorBlock, "sensor", BLOCKS)
         self.truth_pub = self.create_publisher(ModalParameters, "truth", LATCHED)
+        self.scalars_pub = self.create_publisher(BlockScalars, "scalars", DEFAULT)
         self.clock_pub = self.create_publisher(Clock, "/clock", DEFAULT)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "diagnostics", DEFAULT)
         self.peers = {name: _Peer(name) for name in ("estimator", "supervisor", "controller")}
@@ -204,6 +206,14 @@ class Rig(Node):
                           actuator_v=_doubles(block.actuator_v), sensor_v=_doubles(block.sensor_v))
         msg.header.stamp = _stamp(t_first_s)
         self.sensor_pub.publish(msg)
+        error = block.sensor_v - block.reference
+        scalars = BlockScalars(block=block.index, reference_v=float(block.reference[-1]),
+                               actuator_v=float(block.actuator_v[-1]),
+                               sensor_v=float(block.sensor_v[-1]),
+                               tracking_error_v=float(error[-1]),
+                               tracking_error_rms_v=float(np.sqrt(np.mean(error * error))))
+        scalars.header.stamp = _stamp(t_first_s + (len(error) - 1) * self.loop.sample_time_s)
+        self.scalars_pub.publish(scalars)
         self.counts["blocks_published"] += 1
 
     def _publish_diagnostics(self, final: bool = False):
