@@ -8,7 +8,9 @@ of margin, rate limit, ``auto_retune`` off). In lockstep the rig waits for that 
 """
 from __future__ import annotations
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.duration import Duration
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
@@ -40,6 +42,7 @@ class Controller(Node):
         self.create_service(Trigger, "~/retune", self._on_retune)
         self.last_estimate: ParameterEstimate | None = None
         self.counts = {"accepted": 0, "refused": 0}
+        self.last_stamp, self.last_reason = Time(), ""
 
     def _on_parameters_set(self, _parameters):
         controller_settings(parameter_values(self, CONTROLLER_PARAMETERS)).configure(self.retuner)
@@ -65,9 +68,20 @@ class Controller(Node):
             self.get_logger().info(f"block {estimate.block}: {decision.reason}")
         else:
             self.get_logger().warning(f"block {estimate.block}: refused: {decision.reason}")
+        self.last_stamp, self.last_reason = estimate.header.stamp, decision.reason
+        self._publish_diagnostics()
+
+    def _publish_diagnostics(self):
         self.diagnostics_pub.publish(diagnostic_array(
-            estimate.header.stamp, f"{self.get_namespace().rstrip('/')}/controller",
-            {**self.counts, "last_reason": decision.reason}))
+            self.last_stamp, f"{self.get_namespace().rstrip('/')}/controller",
+            {**self.counts, "tunings_published": sum(self.counts.values()),
+             "last_reason": self.last_reason}))
+
+    def close(self):
+        """Report the final counts, then let reliable subscribers take what is queued."""
+        self._publish_diagnostics()
+        for publisher in (self.tuning_pub, self.diagnostics_pub):
+            publisher.wait_for_all_acked(Duration(seconds=5.0))
 
     def _on_retune(self, request, response):
         if self.last_estimate is None:

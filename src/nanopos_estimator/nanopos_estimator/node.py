@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.duration import Duration
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
@@ -45,6 +46,7 @@ class Estimator(Node):
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "diagnostics", DEFAULT)
         self.create_subscription(SensorBlock, "sensor", self._on_block, BLOCKS)
         self.create_service(Trigger, "~/reset", self._on_reset)
+        self.last_stamp, self.last_answer = Time(), None
 
     def _on_parameters_set(self, _parameters):
         method, settings = estimator_settings(parameter_values(self, ESTIMATOR_PARAMETERS))
@@ -69,11 +71,23 @@ class Estimator(Node):
         out.header.stamp = _stamp(answer.end_time_s)
         out.header.frame_id = self.get_namespace()
         self.estimate_pub.publish(out)
+        self.last_stamp, self.last_answer = out.header.stamp, answer
         if self.blocks.counts["blocks"] % 100 == 0 or answer.gap:
-            self.diagnostics_pub.publish(diagnostic_array(
-                out.header.stamp, f"{self.get_namespace().rstrip('/')}/estimator",
-                {**self.blocks.counts, "restarts": answer.restarts,
-                 "last_reason": answer.reason}))
+            self._publish_diagnostics()
+
+    def _publish_diagnostics(self):
+        answer = self.last_answer
+        self.diagnostics_pub.publish(diagnostic_array(
+            self.last_stamp, f"{self.get_namespace().rstrip('/')}/estimator",
+            {**self.blocks.counts, "estimates_published": self.blocks.counts["blocks"],
+             "restarts": answer.restarts if answer else 0,
+             "last_reason": answer.reason if answer else ""}))
+
+    def close(self):
+        """Report the final counts, then let reliable subscribers take what is queued."""
+        self._publish_diagnostics()
+        for publisher in (self.estimate_pub, self.diagnostics_pub):
+            publisher.wait_for_all_acked(Duration(seconds=5.0))
 
 
 def main(args=None):

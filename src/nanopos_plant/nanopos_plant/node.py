@@ -21,6 +21,7 @@ import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -86,6 +87,7 @@ class Rig(Node):
         self.counts = {"blocks_published": 0, "tunings_applied": 0, "tunings_refused": 0,
                        "mode_changes": 0, "deadline_misses": 0, "peer_timeouts": 0}
         self.lockstep_wait_s = 0.0
+        self.finished = False
         self.started_wall_s = 0.0
         self.last_diagnostics_wall_s = 0.0
         self.get_logger().info(
@@ -223,7 +225,8 @@ class Rig(Node):
         self.last_diagnostics_wall_s = now
         sim_s = self.loop.sample_index * self.loop.sample_time_s
         wall_s = max(now - self.started_wall_s, 1e-9)
-        values = dict(self.counts, sim_time_s=f"{sim_s:.6f}", wall_time_s=f"{wall_s:.3f}",
+        values = dict(self.counts, scalars_published=self.counts["blocks_published"],
+                      sim_time_s=f"{sim_s:.6f}", wall_time_s=f"{wall_s:.3f}",
                       real_time_factor=f"{sim_s / wall_s:.3f}",
                       lockstep_wait_s=f"{self.lockstep_wait_s:.3f}",
                       absent_peers=",".join(p.name for p in self._lockstep_peers()
@@ -266,15 +269,18 @@ class Rig(Node):
         self.clock_pub.publish(Clock(clock=_stamp(self.loop.sample_index
                                                   * self.loop.sample_time_s)))
         self._publish_diagnostics(final=True)
+        self.finished = True
         self.get_logger().info(
             f"rig finished: {self.counts['blocks_published']} blocks, "
             f"{self.loop.sample_index * self.loop.sample_time_s:.3f} s simulated")
 
     def close(self):
-        """Give reliable subscribers the chance to take everything before the process ends."""
-        from rclpy.duration import Duration
-
-        for publisher in (self.sensor_pub, self.truth_pub, self.diagnostics_pub):
+        """Report the final counts (also when stopped early), then give reliable subscribers
+        the chance to take everything before the process ends."""
+        if not self.finished:
+            self._publish_diagnostics(final=True)
+        for publisher in (self.sensor_pub, self.truth_pub, self.scalars_pub,
+                          self.diagnostics_pub):
             publisher.wait_for_all_acked(Duration(seconds=5.0))
 
 
