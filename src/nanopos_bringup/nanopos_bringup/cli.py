@@ -6,6 +6,7 @@
     nanopos replay RUN [--rate R] [--clock] [--loop] [--topics T ...] [--remap a:=b]
                        [--start-offset S] [--lockstep PEER]
     nanopos topic list [-t] | info TOPIC [-v] | echo TOPIC [...] | hz TOPIC [...]
+    nanopos report RUN [--out DIR]
     nanopos node list
     nanopos param get NODE NAME | set NODE NAME VALUE
 """
@@ -13,9 +14,16 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 
+from .report import add_report_command
+
 __all__ = ["main", "build_parser"]
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
 
 
 def _cmd_run(args) -> int:
@@ -32,6 +40,7 @@ def _cmd_launch(args) -> int:
     from .launch import launch
     from .scenario import load_scenario
 
+    signal.signal(signal.SIGTERM, _interrupt)   # stop cleanly, as on Ctrl-C
     scenario = load_scenario(args.scenario)
     if args.no_record:
         scenario = dataclasses.replace(scenario, record=False)
@@ -182,6 +191,8 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--lockstep", action="append", metavar="PEER",
                      help="after each sensor block wait for PEER's answer (estimator, supervisor)")
     rep.set_defaults(func=_cmd_replay)
+
+    add_report_command(commands)
 
     nod = commands.add_parser("node", help="inspect live nodes")
     nod_sub = nod.add_subparsers(dest="node_command", required=True)

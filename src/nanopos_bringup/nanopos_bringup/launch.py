@@ -172,8 +172,12 @@ def launch(scenario: Scenario | str | os.PathLike, *, duration_s: float | None =
 
 
 def _wait_for_rigs(rigs: list[Process], processes: list[Process], say) -> None:
-    """Wait until every rig has exited, echoing their progress; stop early if a node dies."""
+    """Wait until every rig has exited, echoing their progress. A node that dies before the
+    rigs have started (a bad parameter, say) stops the run; one that dies later is reported
+    and the run goes on, as a lab rig keeps running when a host program crashes."""
     offsets = {p.label: 0 for p in rigs}
+    started = False
+    reported: set[str] = set()
     while any(p.popen.poll() is None for p in rigs):
         time.sleep(0.2)
         for p in rigs:
@@ -181,12 +185,16 @@ def _wait_for_rigs(rigs: list[Process], processes: list[Process], say) -> None:
                 log.seek(offsets[p.label])
                 for line in log.read().splitlines():
                     if "progress:" in line:
+                        started = True
                         say(f"  {p.label} {line.split('progress:', 1)[1].strip()}")
                 offsets[p.label] = log.tell()
-        dead = [p for p in processes if p not in rigs and p.popen.poll() not in (None, 0)]
-        if dead:
-            say(f"  {dead[0].label} exited with {dead[0].popen.returncode}; see {dead[0].log_path}")
-            break
+        for p in processes:
+            if p in rigs or p.label in reported or p.popen.poll() in (None, 0):
+                continue
+            reported.add(p.label)
+            say(f"  {p.label} exited with {p.popen.returncode}; see {p.log_path}")
+            if not started:
+                return
 
 
 def _stop_all(processes: list[Process]) -> list[int]:

@@ -66,6 +66,8 @@ class Recorder(Node):
         self._recorded = {}
         for topic, type_name in zip(values["topics"], values["types"]):
             self._record(topic, type_name)
+        # rclpy's EventsExecutor costs less per message but its spin_once never returns to
+        # Python while idle, so SIGINT/SIGTERM would not be seen; the plain one does
         self.executor_ = SingleThreadedExecutor()
         self.executor_.add_node(self)
         self.get_logger().info(f"recording {len(self._recorded)} topics to {self.bag.path}")

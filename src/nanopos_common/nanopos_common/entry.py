@@ -9,6 +9,7 @@ import rclpy
 import rclpy.executors
 from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
+from rclpy._rclpy_pybind11 import RCLError
 
 __all__ = ["run_node", "spin_with_timeout"]
 
@@ -37,7 +38,11 @@ def run_node(build: Callable[[], object], args=None) -> int:
     SIGTERM is handled like Ctrl-C so that nodes finish their work (a recorder its file).
     """
     # rclpy's own handler would shut the context down at once; ours lets close() still spin
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except RCLError as err:   # a missing or malformed --params-file, a bad remap
+        print(f"error: invalid ROS arguments: {str(err).split(', at ')[0]}", file=sys.stderr)
+        return 2
     signal.signal(signal.SIGINT, _interrupt)
     signal.signal(signal.SIGTERM, _interrupt)
     node = None

@@ -36,7 +36,9 @@ from nanopos_interfaces.msg import (BlockScalars, ControllerTuning, ModalParamet
 
 from .rig_settings import RIG_PARAMETERS, RUNTIME_PARAMETERS, build_loop, rig_settings
 
-__all__ = ["Rig", "main"]
+__all__ = ["Rig", "main", "ACK_WAIT_S"]
+
+ACK_WAIT_S = 5.0   # at shutdown, how long reliable subscribers may take to acknowledge
 
 
 def _stamp(time_s: float) -> Time:
@@ -72,8 +74,8 @@ class Rig(Node):
         self.loop.warm_up()
         self.sensor_pub = self.create_publisher(SensorBlock, "sensor", BLOCKS)
         self.truth_pub = self.create_publisher(ModalParameters, "truth", LATCHED)
-        self.scalars_pub = self.create_publisher(BlockScalars, "scalars", DEFAULT)
-        self.clock_pub = self.create_publisher(Clock, "/clock", DEFAULT)
+        self.scalars_pub = self.create_publisher(BlockScalars, "scalars", BLOCKS)
+        self.clock_pub = self.create_publisher(Clock, "/clock", BLOCKS)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "diagnostics", DEFAULT)
         self.peers = {name: _Peer(name) for name in ("estimator", "supervisor", "controller")}
         self.converged_blocks: set[int] = set()
@@ -88,6 +90,7 @@ class Rig(Node):
                        "mode_changes": 0, "deadline_misses": 0, "peer_timeouts": 0}
         self.lockstep_wait_s = 0.0
         self.finished = False
+        self.callbacks_run = 0
         self.started_wall_s = 0.0
         self.last_diagnostics_wall_s = 0.0
         self.get_logger().info(
@@ -104,11 +107,13 @@ class Rig(Node):
 
     # --- answers from the peers -------------------------------------------------------------
     def _on_estimate(self, msg: ParameterEstimate):
+        self.callbacks_run += 1
         self._answered("estimator", msg.block)
         if msg.converged:
             self.converged_blocks.add(msg.block)
 
     def _on_mode(self, msg: SupervisorMode):
+        self.callbacks_run += 1
         self._answered("supervisor", msg.block)
         if msg.mode != self.loop.mode:
             try:
@@ -119,6 +124,7 @@ class Rig(Node):
             self.counts["mode_changes"] += 1
 
     def _on_tuning(self, msg: ControllerTuning):
+        self.callbacks_run += 1
         self._answered("controller", msg.block)
         if not msg.accepted:
             return
@@ -172,6 +178,15 @@ class Rig(Node):
             self.executor_.spin_once(timeout_sec=0.0005)
         self.lockstep_wait_s += time.perf_counter() - start
         self.converged_blocks.discard(block - 1)
+
+    def _drain(self, limit: int = 64):
+        """Run the callbacks already waiting (answers, tunings, modes), without blocking: also
+        when no peer is waited for, so that absent peers are heard when they come back."""
+        for _ in range(limit):
+            before = self.callbacks_run
+            self.executor_.spin_once(timeout_sec=0.0)
+            if self.callbacks_run == before:
+                return
 
     def _wait_for_start(self):
         wanted = self.get_parameter("wait_for_subscribers").value
@@ -262,8 +277,7 @@ class Rig(Node):
             self._publish_block(block)
             if pacing == "lockstep":
                 self._wait_for_peers(block.index)
-            else:
-                self.executor_.spin_once(timeout_sec=0.0)
+            self._drain()
             self._publish_diagnostics()
             k += 1
         self.clock_pub.publish(Clock(clock=_stamp(self.loop.sample_index
@@ -279,9 +293,11 @@ class Rig(Node):
         the chance to take everything before the process ends."""
         if not self.finished:
             self._publish_diagnostics(final=True)
-        for publisher in (self.sensor_pub, self.truth_pub, self.scalars_pub,
+        deadline = time.monotonic() + ACK_WAIT_S
+        for publisher in (self.sensor_pub, self.truth_pub, self.scalars_pub, self.clock_pub,
                           self.diagnostics_pub):
-            publisher.wait_for_all_acked(Duration(seconds=5.0))
+            left_s = max(0.0, deadline - time.monotonic())
+            publisher.wait_for_all_acked(Duration(nanoseconds=int(left_s * 1e9)))
 
 
 def main(args=None):
