@@ -8,6 +8,7 @@ import pytest
 
 from nanopos_bringup.pipeline import run_pipeline, run_stale, run_truth_tuned
 from nanopos_bringup.scenario import load_scenario
+from nanopos_controller import conditional_pi2 as cpi2
 from nanopos_controller.metrics import ise
 from nanopos_controller.stability import check_plant_loop
 from nanopos_plant.rig_settings import rig_settings
@@ -41,3 +42,46 @@ def test_retuning_beats_the_stale_tuning(name, namespace, seed):
         verdict = check_plant_loop("irc", np.array(decision.values), plant, rig.daq,
                                    sample_time_s=t_s, min_modulus_margin=1e-6)
         assert verdict.stable, (block, verdict.reason)
+
+
+def _with_rig(scenario, namespace, **values):
+    """``scenario`` with rig parameters of axis ``namespace`` replaced (tuning by name)."""
+    rig = scenario.rigs[namespace]
+    tuning = dict(zip(rig.tuning_names, rig.tuning_values))
+    tuning.update({k: values.pop(k) for k in list(values) if k in tuning})
+    changed = rig_settings({**rig.values, **values, "tuning_values": list(tuning.values())})
+    return dataclasses.replace(scenario, rigs={namespace: changed})
+
+
+def test_pi2_windup_scenario_recovers_from_every_saturation():
+    """Seed 003, Fig. 7 in the graph: at 0.8 of the peak voltage the DAC saturates at each tip;
+    with the conditional integrators the error after each saturation stays below 25 nm and
+    settles to 10 nm within 4 ms (the reproduction: 19 nm, 2.7 ms), while the plain PI² winds
+    up to several hundred nm. Retunes from the estimates are stable on the true stage."""
+    scenario = load_scenario("pi2_windup")
+    rig = scenario.rigs["/x"]
+    t_s, limit_v = rig.sample_time_s, rig.daq.dac.max_v
+    unlimited = run_stale(_with_rig(scenario, "/x", dac_min_v=-15.0, dac_max_v=15.0,
+                                    u_min_v=-15.0, u_max_v=15.0), "/x")
+    saturating = np.abs(unlimited.actuator_v) > limit_v
+    cutoff_rad_s = 2 * np.pi * rig.daq.anti_aliasing_cutoff_hz
+
+    def recovery(run):
+        rho = cpi2.filtered_reference(run.reference, cutoff_rad_s, t_s)
+        return cpi2.saturation_recovery(rho - run.sensor_v, saturating, t_s, 0.01)
+
+    retuned = run_pipeline(scenario, "/x")
+    assert np.max(np.abs(retuned.actuator_v)) == pytest.approx(limit_v, abs=1e-3)
+    peaks, settling = recovery(retuned)
+    print(f"conditional: peaks {1e3 * peaks} nm, settling {1e3 * settling} ms")
+    assert peaks.size >= 2
+    assert np.all(peaks < 0.025) and np.all(settling < 0.004)
+    plain_peaks, _ = recovery(run_stale(_with_rig(scenario, "/x", conditional=0.0), "/x"))
+    print(f"plain PI²: peaks {1e3 * plain_peaks} nm")
+    assert np.max(plain_peaks) > 0.4
+    accepted = [d for _, d in retuned.tunings if d.accepted]
+    assert accepted
+    for decision in accepted:
+        verdict = check_plant_loop("pi2", np.array(decision.values), rig.plant, rig.daq,
+                                   sample_time_s=t_s)
+        assert verdict.stable, verdict.reason

@@ -191,15 +191,17 @@ def _tuning_for_preset(spec: Mapping, params: Mapping, path: str) -> dict:
     nominal stage, seed 000 Sec. IV-B)."""
     _unknown(spec, {"tune_for"}, path)
     scheme = params.get("scheme", "open_loop")
+    rig = RigContext(sample_time_s=1.0 / float(params.get("sample_rate_hz", 30000.0)),
+                     dac_min_v=float(params.get("dac_min_v", -10.0)),
+                     dac_max_v=float(params.get("dac_max_v", 10.0)),
+                     reconstruction_cutoff_hz=float(params.get("reconstruction_cutoff_hz", 0.0)),
+                     anti_aliasing_cutoff_hz=float(params.get("anti_aliasing_cutoff_hz", 0.0)))
     try:
         rule = tuning_rule(scheme)
         mode = load_plant(spec["tune_for"]).modes[0]
+        values = rule(mode.omega_n_rad_s, mode.zeta, mode.sigma, rig)
     except ValueError as err:
         raise ValueError(f"{path}.tune_for: {err}") from None
-    rig = RigContext(sample_time_s=1.0 / float(params.get("sample_rate_hz", 30000.0)),
-                     dac_min_v=float(params.get("dac_min_v", -10.0)),
-                     dac_max_v=float(params.get("dac_max_v", 10.0)))
-    values = rule(mode.omega_n_rad_s, mode.zeta, mode.sigma, rig)
     return dict(zip(get_law(scheme).param_names, (float(v) for v in values)))
 
 

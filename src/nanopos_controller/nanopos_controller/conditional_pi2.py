@@ -62,6 +62,14 @@ filters kept, so that their lag does not bias the estimate)::
 ``P`` starts at ``P_max``; the cap keeps ``P`` from growing without excitation. The estimate
 is projected onto ``[k_d_min, k_d_max]`` so that the feed-forward never changes sign.
 
+Linear model
+------------
+:func:`linear_model` is the unsaturated kernel as a discrete state space in ``[r_k, y_k]``
+for the stability check (``stability.CONTROLLER_MODELS``), with ``K_d`` frozen at the
+tuning's start value. The least squares only scales the feed-forward, a path from ``r``, and
+moves ``K_d`` slowly (a memory of ``1/(1 - λ)`` = 1e4 samples by default); the check reads the
+adaptive law with its parameter frozen.
+
 Bumpless retuning
 -----------------
 At a swap the new integrator states are chosen so that the new law, fed the last error and
@@ -81,7 +89,7 @@ from .jit import jit
 from .pi2 import Pi2Loop
 
 __all__ = ["PARAM_NAMES", "STATE_NAMES", "STATE_SIZE", "default_params", "params_from_loop",
-           "step", "bumpless", "filtered_reference", "saturation_recovery"]
+           "step", "bumpless", "linear_model", "filtered_reference", "saturation_recovery"]
 
 PARAM_NAMES = (
     "k_p", "k_i", "k_ii", "beta_k_v", "conditional", "u_min_v", "u_max_v", "sample_time_s",
@@ -457,6 +465,101 @@ def params_from_loop(loop: Pi2Loop, *, sample_time_s: float, u_min_v: float, u_m
                      cutoff_rad_s, cutoff_rad_s, k_a, _flag("feedforward", feedforward), k_d,
                      k_d / spread, k_d * spread, _flag("estimate_k_d", estimate_k_d),
                      forgetting, cov])
+
+
+def _ramp_coefficients(w: float, t: float) -> np.ndarray:
+    """:func:`_butterworth_ramp` as a matrix: rows ``(x, x_rate)`` one sample on, columns
+    ``(x, x_rate, u_prev, u_now)``."""
+    p00, p01, p10, p11 = _companion_transition(w * w, _SQRT2 * w, t)
+    lag = _SQRT2 / (w * t)  # the ramp's lag per unit input step, (√2 / w) / t
+    return np.array([
+        [p00, p01, lag - p00 * (1.0 + lag) + p01 / t, 1.0 - lag * (1.0 - p00) - p01 / t],
+        [p10, p11, -1.0 / t - p10 * (1.0 + lag) + p11 / t, (1.0 - p11) / t + p10 * lag],
+    ])
+
+
+def _feedforward_coefficients(k_d: float, k_a: float, w: float, t: float) -> np.ndarray:
+    """:func:`_feedforward` as weights of ``(r_k, r_{k-1}, r_{k-2})``: eq. (2) on the
+    parabola through them at ``t_k + t/2``."""
+    position = np.array([1.875, -1.25, 0.375])
+    rate = np.array([2.0, -3.0, 1.0]) / t
+    acceleration = np.array([1.0, -2.0, 1.0]) / (t * t)
+    return (acceleration + _SQRT2 * w * rate + w * w * position) / (k_d * k_a * w * w)
+
+
+def linear_model(params: np.ndarray, sample_time_s: float):
+    """The kernel's per-sample arithmetic, unsaturated, as a discrete state space.
+
+    State ``x_k = [∫ε, ∫∫ε, ρ, ρ', r_{k-1}, r_{k-2}]`` (the kernel's state before sample
+    ``k``), inputs ``[r_k, y_k]``::
+
+        x_{k+1} = A x_k + B [r_k, y_k],   u_k = C x_k + D [r_k, y_k]
+
+    Per sample: ``ρ`` advanced exactly for a reference linear between samples (eq. 3),
+    ``ε = y - ρ``, ``u = u_F - (k_ii ∫∫ε + k_i ∫ε + k_p ε)`` (eqs. 2, 7, 8) and the
+    integrators of the unsaturated mode stepped exactly for the held ``ε``. ``u_F`` uses
+    ``K_d`` frozen at the tuning's start (``k_d_initial`` projected onto
+    ``[k_d_min, k_d_max]``); the least-squares model states do not reach ``u`` then and are
+    left out. From a kernel at rest and ``r_0 = 0`` the model is the kernel exactly while
+    ``u_K`` stays inside its limits and ``K_d`` does not move (``estimate_k_d = 0``).
+
+    Parameters
+    ----------
+    params : numpy.ndarray
+        The kernel's parameter vector (:data:`PARAM_NAMES`).
+    sample_time_s : float
+        The rig's sample time; it must be the one the tuning was made for.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(A (6, 6), B (6, 2), C (6,), D (2,))``.
+
+    Raises
+    ------
+    ValueError
+        If the tuning's sample time differs from ``sample_time_s``, its output range is
+        empty, a filter cut-off is not in ``(0, π / sample_time_s]``, or ``K_a`` or (with the
+        feed-forward on) ``K_d`` is not positive.
+    """
+    params = np.asarray(params, dtype=float)
+    k_p, k_i, k_ii = params[0], params[1], params[2]
+    u_lo, u_hi, t = params[5], params[6], params[7]
+    w_rc, w_aa, k_a = params[8], params[9], params[10]
+    if not math.isclose(t, sample_time_s, rel_tol=1e-9):
+        raise ValueError(f"tuning was made for sample_time_s={t!r}, the rig runs at "
+                         f"{sample_time_s!r}")
+    if not u_lo < u_hi:
+        raise ValueError(f"output range needs u_min_v < u_max_v, got [{u_lo!r}, {u_hi!r}]")
+    for name, w in (("reconstruction_cutoff_rad_s", w_rc), ("anti_aliasing_cutoff_rad_s", w_aa)):
+        if not 0.0 < w <= math.pi / t:
+            raise ValueError(f"{name} must be in (0, {math.pi / t!r}], got {w!r}")
+    if not k_a > 0.0:
+        raise ValueError(f"amplifier_gain must be > 0, got {k_a!r}")
+    feedforward = np.zeros(3)
+    if params[11] != 0.0:
+        k_d = min(max(params[12], params[13]), params[14])
+        if not k_d > 0.0:
+            raise ValueError(f"the K_d estimate's start must be > 0, got {k_d!r}")
+        feedforward = _feedforward_coefficients(k_d, k_a, w_rc, t)
+    ramp = _ramp_coefficients(w_aa, t)
+    a, b = np.zeros((6, 6)), np.zeros((6, 2))
+    a[2:4, 2:5], b[2:4, 0] = ramp[:, :3], ramp[:, 3]  # ρ, ρ' one sample on
+    error_x = -a[2]  # ε = y - ρ_k, ρ_k the advanced ρ
+    error_in = np.array([-b[2, 0], 1.0])
+    if k_i != 0.0 or k_ii != 0.0:
+        a[0, 0] = 1.0
+        a[0] += t * error_x
+        b[0] = t * error_in
+        if k_ii != 0.0:
+            a[1, :2] = t, 1.0
+            a[1] += 0.5 * t * t * error_x
+            b[1] = 0.5 * t * t * error_in
+    b[4, 0] = 1.0  # r_{k-1} <- r_k
+    a[5, 4] = 1.0  # r_{k-2} <- r_{k-1}
+    c = np.array([-k_i, -k_ii, 0.0, 0.0, feedforward[1], feedforward[2]]) - k_p * error_x
+    d = np.array([feedforward[0], 0.0]) - k_p * error_in
+    return a, b, c, d
 
 
 def _feedforward_now(params: np.ndarray, state: np.ndarray) -> float:

@@ -26,6 +26,8 @@ CONTROLLER_PARAMETERS = (
     Parameter("min_sigma", 1.0, "estimates of sigma below this are refused"),
     Parameter("max_sigma", 1e5, "estimates of sigma above this are refused"),
     Parameter("min_retune_interval_s", 0.0, "simulated time between accepted retunes, s"),
+    Parameter("beta_k_v", 2.0, "pi2 only: the limit beta_K of the feedback u_K (seed 003, "
+              "eq. 5), V"),
 )
 _DEFAULTS = {p.name: p.default for p in CONTROLLER_PARAMETERS}
 
@@ -38,7 +40,8 @@ class ControllerSettings:
         self.min_retune_interval_s = values["min_retune_interval_s"]
         self.rig = RigContext(1.0 / values["sample_rate_hz"], values["dac_min_v"],
                               values["dac_max_v"], values["reconstruction_cutoff_hz"],
-                              values["anti_aliasing_cutoff_hz"], values["min_modulus_margin"])
+                              values["anti_aliasing_cutoff_hz"], values["min_modulus_margin"],
+                              values["beta_k_v"])
         self.bounds = EstimateBounds(values["min_frequency_hz"], values["max_frequency_hz"],
                                      values["min_zeta"], values["max_zeta"], values["min_sigma"],
                                      values["max_sigma"])
@@ -75,7 +78,7 @@ def controller_settings(values: Mapping[str, Any]) -> ControllerSettings:
             _fail(key, value, "must be a finite number")
         v[key] = float(value)
     positive = ("sample_rate_hz", "min_modulus_margin", "min_frequency_hz", "max_frequency_hz",
-                "min_zeta", "max_zeta", "min_sigma", "max_sigma")
+                "min_zeta", "max_zeta", "min_sigma", "max_sigma", "beta_k_v")
     for key in positive:
         if v[key] <= 0:
             _fail(key, v[key], "must be > 0")
