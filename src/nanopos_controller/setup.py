@@ -19,6 +19,7 @@ setup(
     entry_points={
         'console_scripts': [
             'controller = nanopos_controller.node:main',
+            'supervisor = nanopos_controller.supervisor_node:main',
         ],
     },
 )

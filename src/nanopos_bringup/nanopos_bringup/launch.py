@@ -9,6 +9,8 @@ otherwise (``ROS_AUTOMATIC_DISCOVERY_RANGE``).
 """
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import dataclasses
 import datetime
 import os
@@ -30,6 +32,7 @@ from .summary import RunSummary, summarize
 __all__ = ["launch", "executable_path", "node_environment", "Process"]
 
 STOP_GRACE_S = 10.0
+_PR_SET_PDEATHSIG = 1
 
 
 def executable_path(package: str, executable: str) -> pathlib.Path:
@@ -97,11 +100,20 @@ class Process:
         return self.popen.returncode
 
 
+def _die_with_launcher() -> None:
+    """In the child: receive SIGTERM when the launcher dies, however it dies (Linux
+    ``PR_SET_PDEATHSIG``), so that no node outlives a killed launch."""
+    libc = ctypes.CDLL(ctypes.util.find_library("c"), use_errno=True)
+    libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
 def _start(label: str, command: list[str], logs: pathlib.Path, env) -> Process:
     log_path = logs / f"{label.strip('/').replace('/', '.')}.log"
     log = open(log_path, "w")
+    # own session: a terminal's Ctrl-C reaches the launcher only, which stops the nodes in order
     popen = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=env,
-                             stdin=subprocess.DEVNULL, start_new_session=True)
+                             stdin=subprocess.DEVNULL, start_new_session=True,
+                             preexec_fn=_die_with_launcher)
     log.close()
     return Process(label, command, log_path, popen)
 

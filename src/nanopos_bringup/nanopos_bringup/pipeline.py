@@ -1,8 +1,9 @@
 """The graph of one axis run in one process, with the lockstep semantics of the nodes.
 
-Block k is computed, the estimator answers it, the controller answers a converged answer, and
-an accepted tuning is applied by the rig at the start of block k + 1: the one-block hand-over
-of lockstep pacing. The same pure objects as the nodes do the work (``SampleLoop``,
+Block k is computed, the estimator answers it, the supervisor decides the mode from block k
+and estimate k, the controller answers a converged answer, and an accepted tuning and a mode
+change are applied by the rig at the start of block k + 1: the one-block hand-over of lockstep
+pacing. The same pure objects as the nodes do the work (``SampleLoop``,
 ``BlockEstimator``, ``Retuner``), so a lockstep recording and this pipeline give the same
 numbers; scripts use it for sweeps over seeds and plants.
 """
@@ -15,7 +16,9 @@ import numpy as np
 import math
 
 from nanopos_controller.controller_settings import controller_settings
+from nanopos_controller.poedm import Poedm
 from nanopos_controller.retune import RigContext, tuning_rule
+from nanopos_controller.supervisor_settings import supervisor_settings
 from nanopos_estimator.blocks import Answer, BlockEstimator
 from nanopos_estimator.estimator_settings import estimator_settings
 from nanopos_plant.rig_settings import build_loop
@@ -34,6 +37,7 @@ class PipelineRun:
     answers: list            # estimator answers, one per block
     tunings: list            # (block, Decision) for each converged answer
     plant_changes: list      # nanopos_plant.sample_loop.PlantChange
+    modes: list = dataclasses.field(default_factory=list)   # (block, ModeDecision)
 
 
 def _run(loop, rig, before_block=None) -> PipelineRun:
@@ -94,23 +98,38 @@ def run_pipeline(scenario: Scenario, namespace: str = "/x") -> PipelineRun:
         estimator = BlockEstimator(*estimator_settings(nodes["estimator"].parameters))
     retuner = (controller_settings(nodes["controller"].parameters).configure()
                if "controller" in nodes else None)
-    blocks, answers, tunings = [], [], []
+    supervisor = None
+    if "supervisor" in nodes:
+        poedm_settings, _ = supervisor_settings(nodes["supervisor"].parameters)
+        supervisor = Poedm(poedm_settings)
+    blocks, answers, tunings, modes = [], [], [], []
     for _ in range(rig.total_blocks):
         block = loop.run_block(rig.block_size)
         blocks.append(block)
-        if estimator is None:
-            continue
-        answer: Answer = estimator.answer(block.index, block.first_sample, loop.sample_time_s,
-                                          block.mode, block.actuator_v, block.sensor_v)
-        answers.append(answer)
-        if retuner is not None and answer.converged:
-            decision = retuner.answer(answer.omega_n_rad_s, answer.zeta, answer.sigma,
-                                      answer.end_time_s)
-            tunings.append((block.index, decision))
-            if decision.accepted:
-                loop.request_tuning(retuner.scheme, decision.values)
+        answer: Answer | None = None
+        if estimator is not None:
+            answer = estimator.answer(block.index, block.first_sample, loop.sample_time_s,
+                                      block.mode, block.actuator_v, block.sensor_v)
+            answers.append(answer)
+        if supervisor is not None:
+            supervisor.observe_block(block.reference, block.sensor_v)
+            if answer is not None:
+                supervisor.observe_estimate(answer.converged, answer.omega_n_rad_s,
+                                            answer.forgetting_factor,
+                                            has_forgetting=estimator.method == "vff_rls")
+            end_s = (block.first_sample + block.sensor_v.size) * loop.sample_time_s
+            decision = supervisor.decide(end_s)
+            modes.append((block.index, decision))
+            if decision.mode != loop.mode:
+                loop.request_mode(decision.mode, decision.identification_std_v)
+        if retuner is not None and answer is not None and answer.converged:
+            tuning = retuner.answer(answer.omega_n_rad_s, answer.zeta, answer.sigma,
+                                    answer.end_time_s, mode=answer.mode)
+            tunings.append((block.index, tuning))
+            if tuning.accepted:
+                loop.request_tuning(retuner.scheme, tuning.values)
     return PipelineRun(loop.sample_time_s,
                        np.concatenate([b.reference for b in blocks]),
                        np.concatenate([b.actuator_v for b in blocks]),
                        np.concatenate([b.sensor_v for b in blocks]),
-                       answers, tunings, list(loop.plant_changes))
+                       answers, tunings, list(loop.plant_changes), modes)

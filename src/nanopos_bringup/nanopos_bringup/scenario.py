@@ -36,6 +36,7 @@ import yaml
 
 from nanopos_controller.controller_settings import CONTROLLER_PARAMETERS, controller_settings
 from nanopos_controller.kernels import get_law
+from nanopos_controller.supervisor_settings import SUPERVISOR_PARAMETERS, supervisor_settings
 from nanopos_controller.retune import RigContext, tuning_rule
 from nanopos_estimator.estimator_settings import ESTIMATOR_PARAMETERS, estimator_settings
 from nanopos_plant.presets import config_dir, load_plant
@@ -80,11 +81,17 @@ def _estimator_from_rig(rig: Mapping[str, Any]) -> dict:
     return {"sample_rate_hz": float(rig.get("sample_rate_hz", 30000.0))}
 
 
+def _supervisor_from_rig(rig: Mapping[str, Any]) -> dict:
+    return {}
+
+
 NODE_SECTIONS: dict[str, NodeSection] = {
     "estimator": NodeSection("nanopos_estimator", "estimator", "estimator", True,
                              ESTIMATOR_PARAMETERS, estimator_settings, _estimator_from_rig),
     "controller": NodeSection("nanopos_controller", "controller", "controller", False,
                               CONTROLLER_PARAMETERS, controller_settings, _controller_from_rig),
+    "supervisor": NodeSection("nanopos_controller", "supervisor", "supervisor", True,
+                              SUPERVISOR_PARAMETERS, supervisor_settings, _supervisor_from_rig),
 }
 
 # Topics of one axis and their types, relative to the axis namespace.
@@ -257,8 +264,11 @@ def scenario_from_mapping(data: Mapping, name: str = "scenario") -> Scenario:
                 continue
             peers.append(spec.peer)
             sensor_readers += spec.reads_sensor
-            peers_nodes.append(_node_launch(spec, section, sections[section], rig_params,
-                                            namespace, f"{path}.{section}"))
+            values = dict(sections[section] or {})
+            if section == "supervisor":
+                values.setdefault("wait_for_estimate", "estimator" in sections)
+            peers_nodes.append(_node_launch(spec, section, values, rig_params, namespace,
+                                            f"{path}.{section}"))
         rig_params.update(duration_s=float(duration_s), seed=seed + index, pacing=pacing,
                           lockstep_peers=peers or [""], wait_for_subscribers=sensor_readers)
         try:

@@ -13,6 +13,8 @@ __all__ = ["CONTROLLER_PARAMETERS", "controller_settings", "ControllerSettings"]
 CONTROLLER_PARAMETERS = (
     Parameter("scheme", "irc", f"control law retuned from the estimates: {', '.join(sorted(RULES))}"),
     Parameter("auto_retune", True, "retune on every converged estimate"),
+    Parameter("retune_from_mode", "any", "retune from estimates of any block, or only of "
+              "open-loop identification blocks (POEDM: identification)"),
     Parameter("sample_rate_hz", 30000.0, "the rig's sample rate, Hz"),
     Parameter("dac_min_v", -10.0, "the rig's DAC range low end, V (the law's output limit)"),
     Parameter("dac_max_v", 10.0, "the rig's DAC range high end, V"),
@@ -37,6 +39,7 @@ class ControllerSettings:
         self.values = dict(values)
         self.scheme = values["scheme"]
         self.auto_retune = values["auto_retune"]
+        self.retune_from_mode = values["retune_from_mode"]
         self.min_retune_interval_s = values["min_retune_interval_s"]
         self.rig = RigContext(1.0 / values["sample_rate_hz"], values["dac_min_v"],
                               values["dac_max_v"], values["reconstruction_cutoff_hz"],
@@ -48,7 +51,7 @@ class ControllerSettings:
 
     def configure(self, retuner: Retuner | None = None) -> Retuner:
         """A retuner with these settings, or ``retuner`` reconfigured (keeping its history)."""
-        options = dict(auto_retune=self.auto_retune,
+        options = dict(auto_retune=self.auto_retune, retune_from_mode=self.retune_from_mode,
                        min_retune_interval_s=self.min_retune_interval_s, rig=self.rig,
                        bounds=self.bounds)
         if retuner is None:
@@ -68,10 +71,12 @@ def controller_settings(values: Mapping[str, Any]) -> ControllerSettings:
     v = {**_DEFAULTS, **values}
     if v["scheme"] not in RULES:
         _fail("scheme", v["scheme"], f"must be one of {', '.join(sorted(RULES))}")
+    if v["retune_from_mode"] not in ("any", "identification"):
+        _fail("retune_from_mode", v["retune_from_mode"], "must be any or identification")
     if not isinstance(v["auto_retune"], bool):
         _fail("auto_retune", v["auto_retune"], "must be true or false")
     for key in _DEFAULTS:
-        if key in ("scheme", "auto_retune"):
+        if key in ("scheme", "auto_retune", "retune_from_mode"):
             continue
         value = v[key]
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):

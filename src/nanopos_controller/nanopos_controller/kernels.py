@@ -15,12 +15,16 @@ import numpy as np
 
 from . import irc, open_loop
 from . import conditional_pi2
+from . import notch, ppf
 from .jit import jit
 
 __all__ = ["ControlLaw", "LAWS", "get_law", "control_step"]
 
 OPEN_LOOP_ID = 0
 IRC_ID = 1
+NOTCH_ID = 2  # seed 001: PI + fixed notch
+ANF_ID = 3    # seed 001: PI + adaptive notch (the same kernel, centre set from the estimate)
+PPF_ID = 4    # seed 001: PI + positive position feedback
 PI2_ID = 5
 
 
@@ -31,6 +35,10 @@ def control_step(law_id, params, state, r, y):
         return open_loop.step(params, state, r, y)
     if law_id == IRC_ID:
         return irc.step(params, state, r, y)
+    if law_id == NOTCH_ID or law_id == ANF_ID:
+        return notch.step(params, state, r, y)
+    if law_id == PPF_ID:
+        return ppf.step(params, state, r, y)
     if law_id == PI2_ID:
         return conditional_pi2.step(params, state, r, y)
     return np.nan
@@ -73,6 +81,12 @@ LAWS = {
                             open_loop.STATE_SIZE, open_loop.default_params),
     "irc": ControlLaw("irc", IRC_ID, irc.PARAM_NAMES, irc.STATE_SIZE, irc.default_params,
                       irc.bumpless),
+    "notch": ControlLaw("notch", NOTCH_ID, notch.PARAM_NAMES, notch.STATE_SIZE,
+                        notch.default_params, notch.bumpless),
+    "anf": ControlLaw("anf", ANF_ID, notch.PARAM_NAMES, notch.STATE_SIZE, notch.default_params,
+                      notch.bumpless),
+    "ppf": ControlLaw("ppf", PPF_ID, ppf.PARAM_NAMES, ppf.STATE_SIZE, ppf.default_params,
+                      ppf.bumpless),
     "pi2": ControlLaw("pi2", PI2_ID, conditional_pi2.PARAM_NAMES, conditional_pi2.STATE_SIZE,
                       conditional_pi2.default_params, conditional_pi2.bumpless),
 }

@@ -52,7 +52,7 @@ class Controller(Node):
             return
         self.last_estimate = msg
         decision = self.retuner.answer(msg.omega_n_rad_s, msg.zeta, msg.sigma,
-                                       _seconds(msg.header.stamp))
+                                       _seconds(msg.header.stamp), mode=msg.mode)
         self._publish(msg, decision)
 
     def _publish(self, estimate: ParameterEstimate, decision: Decision):

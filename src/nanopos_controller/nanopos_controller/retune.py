@@ -236,21 +236,31 @@ class Retuner:
 
     def __init__(self, scheme: str, *, auto_retune: bool = True,
                  min_retune_interval_s: float = 0.0, rig: RigContext = RigContext(),
-                 bounds: EstimateBounds = EstimateBounds()):
+                 bounds: EstimateBounds = EstimateBounds(), retune_from_mode: str = "any"):
         self.configure(scheme, auto_retune=auto_retune,
-                       min_retune_interval_s=min_retune_interval_s, rig=rig, bounds=bounds)
+                       min_retune_interval_s=min_retune_interval_s, rig=rig, bounds=bounds,
+                       retune_from_mode=retune_from_mode)
         self.last_accepted_s = -math.inf
 
     def configure(self, scheme: str, *, auto_retune: bool, min_retune_interval_s: float,
-                  rig: RigContext, bounds: EstimateBounds) -> None:
+                  rig: RigContext, bounds: EstimateBounds, retune_from_mode: str = "any") -> None:
         tuning_rule(scheme)
+        if retune_from_mode not in ("any", "identification"):
+            raise ValueError(f"retune_from_mode must be any or identification, got "
+                             f"{retune_from_mode!r}")
+        self.retune_from_mode = retune_from_mode
         self.scheme, self.auto_retune = scheme, auto_retune
         self.min_retune_interval_s, self.rig, self.bounds = min_retune_interval_s, rig, bounds
 
-    def answer(self, omega_n_rad_s: float, zeta: float, sigma: float, time_s: float) -> Decision:
-        """The decision for a converged estimate available at simulation time ``time_s``."""
+    def answer(self, omega_n_rad_s: float, zeta: float, sigma: float, time_s: float, *,
+               mode: int = 0) -> Decision:
+        """The decision for a converged estimate available at simulation time ``time_s``, made
+        from a block run in ``mode`` (0 closed loop, 1 open-loop identification)."""
         if not self.auto_retune:
             return Decision(False, "auto_retune is off")
+        if self.retune_from_mode == "identification" and mode != 1:
+            return Decision(False, "estimate made in closed loop; retune_from_mode is "
+                                   "identification (seed 001: closed-loop identification fails)")
         since_s = time_s - self.last_accepted_s
         if since_s < self.min_retune_interval_s:
             return Decision(False, f"rate limit: last retune {since_s:.4f} s ago "

@@ -52,7 +52,7 @@ from nanopos_plant.daq import DaqChain
 from nanopos_plant.modal import ModalPlant
 from nanopos_plant.sample_loop import discretise_chain
 
-from . import conditional_pi2, irc
+from . import conditional_pi2, irc, notch, ppf
 from .kernels import get_law
 
 __all__ = ["ControllerModel", "CONTROLLER_MODELS", "DEFAULT_MIN_MODULUS_MARGIN",
@@ -71,6 +71,9 @@ CONTROLLER_MODELS: dict[str, ControllerModel] = {
     "open_loop": _open_loop_model,
     "irc": irc.linear_model,
     "pi2": conditional_pi2.linear_model,
+    "notch": notch.linear_model,
+    "anf": notch.linear_model,
+    "ppf": ppf.linear_model,
 }
 """Scheme name -> discrete linear model of its kernel (see the module docstring)."""
 

@@ -18,6 +18,10 @@ from .estimator_settings import make_estimator
 
 __all__ = ["Answer", "BlockEstimator"]
 
+# Re-initiations that are part of normal running and not worth a reason: after an accepted
+# estimate, and the RLS trackers' check windows that did not settle (one every 5 ms).
+_ROUTINE_RESTARTS = {"accepted", "unsettled"}
+
 
 @dataclasses.dataclass(frozen=True)
 class Answer:
@@ -32,6 +36,8 @@ class Answer:
     restarts: int
     reason: str
     gap: bool = False
+    mode: int = 0
+    forgetting_factor: float = 1.0
 
 
 class BlockEstimator:
@@ -84,7 +90,7 @@ class BlockEstimator:
             before = self.estimator.restart_counts
             estimates = self.estimator.update(u, y)
             after = self.estimator.restart_counts
-            if any(after[k] > before[k] for k in after if k != "accepted") \
+            if any(after[k] > before[k] for k in after if k not in _ROUTINE_RESTARTS) \
                     and not self.pending_reason:
                 self.pending_reason = self.estimator.last_reset_reason
         accepted = estimates[-1] if estimates else None
@@ -103,4 +109,5 @@ class BlockEstimator:
                       running.convergence_ratio, running.window_time_s)
         reason, self.pending_reason = self.pending_reason, ""
         return Answer(block, self.expected_sample * sample_time_s, accepted is not None, *values,
-                      self.restarts_before + self.estimator.restarts, reason, gap)
+                      self.restarts_before + self.estimator.restarts, reason, gap, mode,
+                      float(getattr(self.estimator, "forgetting_factor", 1.0)))

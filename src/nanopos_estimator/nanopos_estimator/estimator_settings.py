@@ -12,10 +12,12 @@ from typing import Any, Mapping
 from nanopos_common.schema import Parameter
 
 from .algebraic import AlgebraicEstimator
+from .rls import DeltaRlsTracker, FfRlsTracker, RlsTracker, VffRlsTracker
 
 __all__ = ["ESTIMATOR_PARAMETERS", "METHODS", "estimator_settings", "make_estimator"]
 
-METHODS = {"algebraic": AlgebraicEstimator}
+METHODS = {"algebraic": AlgebraicEstimator, "vff_rls": VffRlsTracker, "ff_rls": FfRlsTracker,
+           "rls": RlsTracker, "delta_rls": DeltaRlsTracker}
 
 ESTIMATOR_PARAMETERS = (
     Parameter("method", "algebraic", f"estimation method: {', '.join(sorted(METHODS))}"),

@@ -61,12 +61,13 @@ class Estimator(Node):
     def _on_block(self, msg: SensorBlock):
         answer = self.blocks.answer(msg.block, msg.first_sample, msg.sample_time_s, msg.mode,
                                     msg.actuator_v, msg.sensor_v)
-        out = ParameterEstimate(block=answer.block, method=self.blocks.method,
+        out = ParameterEstimate(block=answer.block, mode=answer.mode, method=self.blocks.method,
                                 converged=answer.converged, omega_n_rad_s=answer.omega_n_rad_s,
                                 sigma=answer.sigma, zeta=answer.zeta,
                                 convergence_ratio=answer.convergence_ratio,
                                 operation_time_s=answer.operation_time_s,
-                                restarts=answer.restarts, forgetting_factor=1.0,
+                                restarts=answer.restarts,
+                                forgetting_factor=answer.forgetting_factor,
                                 reason=answer.reason)
         out.header.stamp = _stamp(answer.end_time_s)
         out.header.frame_id = self.get_namespace()

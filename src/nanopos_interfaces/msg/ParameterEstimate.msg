@@ -1,6 +1,7 @@
 # The estimator's answer to one sensor block.
 std_msgs/Header header      # stamp: simulation time at the end of the block
 uint64 block                # the sensor block this answers
+uint8 mode                  # the SupervisorMode.mode of that block
 string method               # algebraic, vff_rls, ff_rls, rls
 bool converged              # true only when an estimate was accepted in this block
 float64 omega_n_rad_s

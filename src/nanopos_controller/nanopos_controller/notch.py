@@ -1,0 +1,314 @@
+"""PI with a notch filter in series: the fixed notch (NF) and the adaptive notch (ANF) of seed 001.
+
+Seed 001 (Huang and Li, *Adaptive Notch Filter for Piezo-Actuated Nanopositioning System via
+Position and Online Estimate Dual-Mode*) places a notch between a PI controller and the stage
+(Fig. 1b, Fig. 5) to cancel the lightly damped resonance of eq. 1. The notch is eq. 2,
+
+    H(s) = (s**2 + 2 xi_z omega_n s + omega_n**2) / (s**2 + 2 xi_n omega_n s + omega_n**2)
+
+with ``xi_z = 0`` as printed (an infinitely deep notch); ``xi_z = depth * xi_n`` here, so that
+``depth = |H(j omega_n)|`` (0: eq. 2; ``zeta_stage / xi_n``: the inverse model of the mode's
+poles; 1: no notch). The controller is ``u = H(s) (k_p + k_i / s) (r - y)``.
+
+The fixed notch (law ``notch``) and the adaptive one (law ``anf``) are this one kernel: the
+ANF's ``omega_n(t)`` is a tuning parameter that the controller sets from the estimate of the
+resonance (``retune.RULES["anf"]``) and the rig swaps bumplessly at a block boundary. Sec. 4 of
+the paper analyses the ANF as a non-adaptive NF whose centre moves only between closed-loop
+phases; so does the stability check.
+
+Discretisation (the kernel the rig runs once per sample)
+--------------------------------------------------------
+* The PI's integral is trapezoidal, ``s_k = s_{k-1} + T (e_k + e_{k-1}) / 2`` and
+  ``v_k = k_p e_k + k_i s_k`` (the bilinear transform of ``k_p + k_i / s``).
+* The notch is the bilinear transform prewarped at its centre, ``s -> c (1 - z**-1) /
+  (1 + z**-1)`` with ``c = omega_n / tan(omega_n T / 2)``: the discrete notch sits exactly at
+  ``omega_n`` (its zeros are on the unit circle at ``omega_n T`` for ``depth = 0``) and has the
+  continuous depth there. With ``k = 1 / tan(omega_n T / 2)`` and
+  ``D = k**2 + 2 xi_n k + 1``::
+
+      b0 = (k**2 + 2 xi_z k + 1) / D,  b1 = 2 (1 - k**2) / D,  b2 = (k**2 - 2 xi_z k + 1) / D
+      a1 = 2 (1 - k**2) / D,           a2 = (k**2 - 2 xi_n k + 1) / D
+
+* The notch runs in direct form I, ``w_k = b0 v_k + b1 v_{k-1} + b2 v_{k-2} - a1 w_{k-1}
+  - a2 w_{k-2}``: its state is the last two PI outputs and notch outputs, signals rather than
+  coefficient-dependent internal variables, so that a new centre continues from the same
+  history (below). ``u_k`` is ``w_k`` clipped to the tuning's output range.
+
+Anti-windup
+-----------
+``u`` is clipped to ``[u_min_v, u_max_v]``; the notch keeps its unclipped output ``w`` (a
+linear filter of the PI output). The integral integrates conditionally: a sample whose
+increment would push ``w`` further beyond a limit it is already past leaves ``s`` unchanged.
+
+Bumpless retuning
+-----------------
+The notch's history carries over unchanged: the new coefficients applied to the last inputs
+and outputs continue a slow signal (both notches have unit gain at DC, ``b0 + b1 + b2 = 1 + a1
++ a2``) and the difference of the two notches' lags decays through the new poles. The PI output
+is kept continuous by the integral: ``s`` is set so that the new gains give the last PI output
+from the last error, ``k_p' e_{k-1} + k_i' s' = v_{k-1}``. A new tuning without integral
+action (``k_i' = 0``) cannot absorb a change of ``k_p``, and ``u`` may jump.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import numbers
+
+import numpy as np
+
+from .jit import jit
+
+__all__ = ["PARAM_NAMES", "STATE_NAMES", "STATE_SIZE", "NotchDesign", "SEED001_DESIGN",
+           "default_params", "notch_params", "notch_coefficients", "step", "bumpless",
+           "linear_model"]
+
+PARAM_NAMES = ("k_p", "k_i", "notch_omega_rad_s", "notch_zeta", "notch_depth", "sample_time_s",
+               "u_min_v", "u_max_v")
+"""``k_p`` (V/V) and ``k_i`` (V/(V s)) of the PI on ``e = r - y``; the notch's centre
+``omega_n`` (rad/s), its pole damping ``xi_n`` (the width: the -3 dB band is about
+``2 xi_n omega_n`` wide) and its depth ``|H(j omega_n)|`` (0 for eq. 2); the sample time the
+kernel integrates with and the output range it clips to."""
+STATE_NAMES = ("int_error_v_s", "error_v", "pi_v", "pi_prev_v", "notch_v", "notch_prev_v")
+"""``s_{k-1}``, ``e_{k-1}``, ``v_{k-1}``, ``v_{k-2}``, ``w_{k-1}``, ``w_{k-2}``."""
+STATE_SIZE = len(STATE_NAMES)
+
+_INT, _ERROR, _V1, _V2, _W1, _W2 = range(STATE_SIZE)
+_DEFAULT_SAMPLE_TIME_S = 1e-4  # the 10 kHz of seed 001, Sec. 5
+_DEFAULT_RANGE_V = 10.0
+
+
+@jit
+def _coefficients(omega_rad_s, zeta, depth, t):
+    """``(b0, b1, b2, a1, a2)`` of eq. 2, bilinear, prewarped at ``omega_rad_s``."""
+    k = 1.0 / math.tan(0.5 * omega_rad_s * t)
+    kk = k * k
+    zero = 2.0 * depth * zeta * k
+    pole = 2.0 * zeta * k
+    den = kk + pole + 1.0
+    middle = 2.0 * (1.0 - kk) / den
+    return (kk + zero + 1.0) / den, middle, (kk - zero + 1.0) / den, middle, \
+        (kk - pole + 1.0) / den
+
+
+def notch_coefficients(omega_rad_s: float, zeta: float, depth: float,
+                       sample_time_s: float) -> np.ndarray:
+    """The discrete notch ``[b0, b1, b2, a1, a2]`` (module docstring) the kernel runs.
+
+    Parameters
+    ----------
+    omega_rad_s, zeta, depth : float
+        ``omega_n``, ``xi_n`` and ``xi_z / xi_n`` of eq. 2.
+    sample_time_s : float
+        The rig's sample time.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``H(z) = (b0 + b1 z**-1 + b2 z**-2) / (1 + a1 z**-1 + a2 z**-2)``.
+    """
+    return np.array(_coefficients(float(omega_rad_s), float(zeta), float(depth),
+                                  float(sample_time_s)))
+
+
+def _finite(name: str, value, *, positive: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) \
+            or not math.isfinite(value) or (positive and value <= 0.0):
+        raise ValueError(f"{name} must be a finite number{' > 0' if positive else ''}, "
+                         f"got {value!r}")
+    return float(value)
+
+
+def _check_filter(prefix: str, omega_rad_s: float, zeta: float, sample_time_s: float) -> None:
+    if not 0.0 < omega_rad_s < math.pi / sample_time_s:
+        raise ValueError(f"{prefix}_omega_rad_s must be in (0, {math.pi / sample_time_s!r}) "
+                         f"(below the Nyquist frequency), got {omega_rad_s!r}")
+    if not zeta > 0.0:
+        raise ValueError(f"{prefix}_zeta must be > 0, got {zeta!r}")
+
+
+def notch_params(centre_hz: float, *, k_p: float, k_i: float, notch_zeta: float,
+                 notch_depth: float = 0.0, sample_time_s: float,
+                 u_min_v: float = -_DEFAULT_RANGE_V,
+                 u_max_v: float = _DEFAULT_RANGE_V) -> np.ndarray:
+    """The kernel's parameter vector from design values.
+
+    Parameters
+    ----------
+    centre_hz : float
+        The notch centre ``omega_n / 2 pi`` of eq. 2: the designed resonance for ``notch``,
+        the estimated one for ``anf``.
+    k_p, k_i : float
+        PI gains on ``e = r - y`` (V/V, V/(V s)), >= 0.
+    notch_zeta : float
+        ``xi_n`` of eq. 2, > 0.
+    notch_depth : float
+        ``|H(j omega_n)|`` in [0, 1]: 0 is eq. 2.
+    sample_time_s : float
+        The rig's sample time; the centre must lie below its Nyquist frequency.
+    u_min_v, u_max_v : float
+        The output range (the rig's DAC range).
+
+    Returns
+    -------
+    numpy.ndarray
+        In the order of :data:`PARAM_NAMES`.
+
+    Raises
+    ------
+    ValueError
+        On a value out of range (named).
+    """
+    t = _finite("sample_time_s", sample_time_s, positive=True)
+    omega = 2.0 * math.pi * _finite("centre_hz", centre_hz, positive=True)
+    zeta = _finite("notch_zeta", notch_zeta, positive=True)
+    _check_filter("notch", omega, zeta, t)
+    depth = _finite("notch_depth", notch_depth)
+    if not 0.0 <= depth <= 1.0:
+        raise ValueError(f"notch_depth must be in [0, 1], got {notch_depth!r}")
+    gains = [_finite(name, value) for name, value in (("k_p", k_p), ("k_i", k_i))]
+    if min(gains) < 0.0:
+        raise ValueError(f"k_p and k_i must be >= 0, got {k_p!r}, {k_i!r}")
+    lo, hi = _finite("u_min_v", u_min_v), _finite("u_max_v", u_max_v)
+    if not lo < hi:
+        raise ValueError(f"output range must have u_min_v < u_max_v, got [{lo!r}, {hi!r}]")
+    return np.array([gains[0], gains[1], omega, zeta, depth, t, lo, hi])
+
+
+@dataclasses.dataclass(frozen=True)
+class NotchDesign:
+    """The design values a centre frequency is combined with (PI gains fixed by design)."""
+
+    k_p: float
+    k_i: float
+    notch_zeta: float
+    notch_depth: float = 0.0
+
+    def params(self, centre_hz: float, *, sample_time_s: float,
+               u_min_v: float = -_DEFAULT_RANGE_V,
+               u_max_v: float = _DEFAULT_RANGE_V) -> np.ndarray:
+        """:func:`notch_params` with this design at ``centre_hz``."""
+        return notch_params(centre_hz, k_p=self.k_p, k_i=self.k_i, notch_zeta=self.notch_zeta,
+                            notch_depth=self.notch_depth, sample_time_s=sample_time_s,
+                            u_min_v=u_min_v, u_max_v=u_max_v)
+
+
+SEED001_DESIGN = NotchDesign(k_p=0.0, k_i=150.0, notch_zeta=0.5)
+"""PI + notch for the seed 001 stage (unit gain, ``zeta = 0.01``, 10 kHz); how the values were
+chosen is in ``docs/seed001_control.md`` and ``scripts/reproduce_seed001_table2.py``."""
+
+
+def default_params() -> np.ndarray:
+    """The law switched off: no gains (``u`` holds 0) and no notch (depth 1)."""
+    return np.array([0.0, 0.0, 2.0 * math.pi * 100.0, 0.5, 1.0, _DEFAULT_SAMPLE_TIME_S,
+                     -_DEFAULT_RANGE_V, _DEFAULT_RANGE_V])
+
+
+@jit
+def step(params, state, r, y):
+    """One sample: ``u_k = clip(H (k_p + k_i / s) (r_k - y_k))``; see the module docstring."""
+    k_p, k_i, omega, zeta, depth = params[0], params[1], params[2], params[3], params[4]
+    t, u_lo, u_hi = params[5], params[6], params[7]
+    b0, b1, b2, a1, a2 = _coefficients(omega, zeta, depth, t)
+    e = r - y
+    s_prev = state[_INT]
+    s = s_prev + 0.5 * t * (e + state[_ERROR]) if k_i != 0.0 else 0.0
+    history = b1 * state[_V1] + b2 * state[_V2] - a1 * state[_W1] - a2 * state[_W2]
+    v = k_p * e + k_i * s
+    w = b0 * v + history
+    push = b0 * k_i * (s - s_prev)
+    if (w > u_hi and push > 0.0) or (w < u_lo and push < 0.0):
+        s = s_prev
+        v = k_p * e + k_i * s
+        w = b0 * v + history
+    state[_INT] = s
+    state[_ERROR] = e
+    state[_V2] = state[_V1]
+    state[_V1] = v
+    state[_W2] = state[_W1]
+    state[_W1] = w
+    if w > u_hi:
+        return u_hi
+    if w < u_lo:
+        return u_lo
+    return w
+
+
+def bumpless(old_params: np.ndarray, new_params: np.ndarray, state: np.ndarray) -> np.ndarray:
+    """State for ``new_params`` under which the PI output and the notch's history carry over.
+
+    Parameters
+    ----------
+    old_params, new_params : numpy.ndarray
+        Tunings in the order of :data:`PARAM_NAMES`.
+    state : numpy.ndarray
+        The state after the last sample under ``old_params``; not modified.
+
+    Returns
+    -------
+    numpy.ndarray
+        The state to start ``new_params`` from: the integral set so that
+        ``k_p' e_{k-1} + k_i' s' = v_{k-1}`` (0 without integral action), the rest unchanged.
+    """
+    new_state = np.array(state, dtype=float)
+    k_p, k_i = new_params[0], new_params[1]
+    new_state[_INT] = (state[_V1] - k_p * state[_ERROR]) / k_i if k_i != 0.0 else 0.0
+    return new_state
+
+
+def linear_model(params: np.ndarray, sample_time_s: float):
+    """The kernel's per-sample arithmetic, unsaturated, as a discrete state space.
+
+    State ``x_k = [s_{k-1}, e_{k-1}, v_{k-1}, v_{k-2}, w_{k-1}, w_{k-2}]`` (:data:`STATE_NAMES`),
+    inputs ``[r_k, y_k]``::
+
+        x_{k+1} = A x_k + B [r_k, y_k],   u_k = C x_k + D [r_k, y_k]
+
+    Without integral action (``k_i = 0``) the kernel holds ``s`` at 0 and so does the model.
+
+    Parameters
+    ----------
+    params : numpy.ndarray
+        The kernel's parameter vector (:data:`PARAM_NAMES`).
+    sample_time_s : float
+        The rig's sample time; it must be the one the tuning was made for.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(A (6, 6), B (6, 2), C (6,), D (2,))``.
+
+    Raises
+    ------
+    ValueError
+        If the tuning's sample time differs from ``sample_time_s``, its output range is empty,
+        the centre is not below the Nyquist frequency, ``xi_n`` is not positive or the depth
+        is negative.
+    """
+    k_p, k_i, omega, zeta, depth, t, u_lo, u_hi = (float(p) for p in params)
+    if not math.isclose(t, sample_time_s, rel_tol=1e-9):
+        raise ValueError(f"tuning was made for sample_time_s={t!r}, the rig runs at "
+                         f"{sample_time_s!r}")
+    if not u_lo < u_hi:
+        raise ValueError(f"output range needs u_min_v < u_max_v, got [{u_lo!r}, {u_hi!r}]")
+    _check_filter("notch", omega, zeta, t)
+    if not depth >= 0.0:
+        raise ValueError(f"notch_depth must be >= 0, got {depth!r}")
+    b0, b1, b2, a1, a2 = _coefficients(omega, zeta, depth, t)
+    a_s, b_s = np.zeros(STATE_SIZE), np.zeros(2)
+    if k_i != 0.0:
+        a_s[_INT], a_s[_ERROR] = 1.0, 0.5 * t
+        b_s[:] = 0.5 * t, -0.5 * t
+    a_v = k_i * a_s
+    b_v = k_p * np.array([1.0, -1.0]) + k_i * b_s
+    a_w = b0 * a_v + np.array([0.0, 0.0, b1, b2, -a1, -a2])
+    b_w = b0 * b_v
+    a = np.zeros((STATE_SIZE, STATE_SIZE))
+    b = np.zeros((STATE_SIZE, 2))
+    a[_INT], b[_INT] = a_s, b_s
+    b[_ERROR] = 1.0, -1.0
+    a[_V1], b[_V1] = a_v, b_v
+    a[_V2, _V1] = 1.0
+    a[_W1], b[_W1] = a_w, b_w
+    a[_W2, _W1] = 1.0
+    return a, b, a_w.copy(), b_w.copy()

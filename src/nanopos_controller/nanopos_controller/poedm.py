@@ -1,0 +1,186 @@
+"""POEDM: switching between closed-loop control and open-loop identification (seed 001,
+Sec. 4, Algorithm 1, eq. 11).
+
+The supervisor watches two observers and keeps each mode for a minimum time:
+
+- closed loop -> identification when ``L_c > L_c0`` after at least ``t_c0``;
+- identification -> closed loop when the identification is complete (``L_o > L_o0``) after at
+  least ``t_o0``.
+
+Readings settled here (the paper's text and Algorithm 1 differ, and as printed neither
+observer can work):
+
+- Eq. 11 gives ``L_c = a r_1`` for a stationary reference, compared with ``L_c0``: that is a
+  function of the reference only and cannot see the plant change. Read with its own words
+  ("a is the error range index", 1.05 to 1.10; "in terms of accurate tracking"), the band is
+  ``|y| <= a |r_1|``, i.e. ``|e| <= (a - 1) |r_1|``. The observer here is the ratio of
+  exponentially weighted moving averages of ``|e|`` and ``|r_1|`` over the last blocks,
+  ``L_c = EWMA|e| / EWMA|r_1|``, against ``L_c0 = a - 1``: a loop that starts to ring after a
+  resonance shift leaves the band within a few periods, a well-tuned loop stays inside.
+  The non-stationary form ``log10 |e|`` is the ``log_error`` observer, with ``L_c0`` a level
+  of ``log10`` volts.
+- ``L_o`` is the VFF-RLS forgetting factor ``lambda(k)`` against ``L_o0 = (1 + lambda_min)/2``
+  (Algorithm 1; the prose's ``(1 - lambda_min)/2`` cannot be reached by a forgetting factor).
+  For estimators without a forgetting factor (the algebraic one) the identification is
+  complete when ``min_estimates`` consecutive converged estimates agree within
+  ``estimate_tolerance`` of their median; ``L_o`` is then the number of agreeing estimates.
+- Entering identification, the reference keeps running and Gaussian noise ``r_2`` of
+  ``identification_std_v`` is added (the rig runs ``u = r_1 + r_2``); the estimator
+  re-initiates on the mode change. On the switch back the ANF centre is the controller's
+  latest accepted tuning, made from the identification's estimates.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+__all__ = ["PoedmSettings", "Poedm", "ModeDecision", "CLOSED_LOOP", "OPEN_LOOP_IDENTIFICATION"]
+
+CLOSED_LOOP = 0
+OPEN_LOOP_IDENTIFICATION = 1
+
+
+@dataclasses.dataclass(frozen=True)
+class PoedmSettings:
+    closed_loop_observer: str = "error_band"   # error_band | log_error
+    error_range_index: float = 1.05             # a of eq. 11
+    log_error_threshold: float = -2.0           # L_c0 of the log_error observer, log10 V
+    observer_weight: float = 0.05               # EWMA weight per block of the error band
+    min_closed_loop_s: float = 0.5              # t_c0
+    min_identification_s: float = 1.0           # t_o0
+    identification_std_v: float = 1.0           # std of r2
+    lambda_min: float = 0.98                    # VFF-RLS lower bound: L_o0 = (1 + lambda_min)/2
+    min_estimates: int = 3
+    estimate_tolerance: float = 0.02
+
+    def __post_init__(self):
+        if self.closed_loop_observer not in ("error_band", "log_error"):
+            raise ValueError(f"closed_loop_observer must be error_band or log_error, got "
+                             f"{self.closed_loop_observer!r}")
+        checks = {"error_range_index": self.error_range_index > 1.0,
+                  "observer_weight": 0.0 < self.observer_weight <= 1.0,
+                  "min_closed_loop_s": self.min_closed_loop_s >= 0.0,
+                  "min_identification_s": self.min_identification_s >= 0.0,
+                  "identification_std_v": self.identification_std_v >= 0.0,
+                  "lambda_min": 0.0 < self.lambda_min < 1.0,
+                  "estimate_tolerance": self.estimate_tolerance > 0.0,
+                  "log_error_threshold": math.isfinite(self.log_error_threshold)}
+        for name, ok in checks.items():
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+                    not math.isfinite(value) or not ok:
+                raise ValueError(f"supervisor parameter {name}: out of range, got {value!r}")
+        if isinstance(self.min_estimates, bool) or not isinstance(self.min_estimates, int) \
+                or self.min_estimates < 1:
+            raise ValueError(f"supervisor parameter min_estimates: must be an integer >= 1, "
+                             f"got {self.min_estimates!r}")
+
+
+@dataclasses.dataclass(frozen=True)
+class ModeDecision:
+    mode: int
+    closed_loop_observer: float
+    open_loop_observer: float
+    identification_std_v: float
+    reason: str
+
+
+class Poedm:
+    """Algorithm 1's mode logic, fed one block and (optionally) one estimate at a time."""
+
+    def __init__(self, settings: PoedmSettings = PoedmSettings()):
+        self.settings = settings
+        self.mode = CLOSED_LOOP
+        self.mode_since_s = 0.0
+        self._error = 0.0
+        self._reference = 0.0
+        self._log_error = -math.inf
+        self._observed = False
+        self._forgetting_factor = math.nan
+        self._agreeing: list[float] = []
+
+    @property
+    def closed_loop_observer(self) -> float:
+        s = self.settings
+        if s.closed_loop_observer == "log_error":
+            return self._log_error
+        return self._error / self._reference if self._reference > 0 else 0.0
+
+    @property
+    def closed_loop_threshold(self) -> float:
+        s = self.settings
+        return (s.log_error_threshold if s.closed_loop_observer == "log_error"
+                else s.error_range_index - 1.0)
+
+    @property
+    def open_loop_observer(self) -> float:
+        if math.isfinite(self._forgetting_factor):
+            return self._forgetting_factor
+        return float(len(self._agreeing))
+
+    def observe_block(self, reference, sensor_v) -> None:
+        """Update ``L_c`` from a closed-loop block (identification blocks are not watched)."""
+        if self.mode != CLOSED_LOOP:
+            return
+        r = np.asarray(reference, float)
+        e = np.asarray(sensor_v, float) - r
+        w = self.settings.observer_weight
+        error, ref = float(np.mean(np.abs(e))), float(np.mean(np.abs(r)))
+        if not self._observed:
+            self._error, self._reference, self._observed = error, ref, True
+        else:
+            self._error += w * (error - self._error)
+            self._reference += w * (ref - self._reference)
+        rms = float(np.sqrt(np.mean(e * e)))
+        self._log_error = math.log10(rms) if rms > 0 else -math.inf
+
+    def observe_estimate(self, converged: bool, omega_n_rad_s: float,
+                         forgetting_factor: float = 1.0, has_forgetting: bool = False) -> None:
+        """Update ``L_o`` from an estimator answer given in identification."""
+        if self.mode != OPEN_LOOP_IDENTIFICATION:
+            return
+        if has_forgetting:
+            self._forgetting_factor = forgetting_factor
+            return
+        if not converged or not math.isfinite(omega_n_rad_s):
+            return
+        self._agreeing.append(omega_n_rad_s)
+        median = float(np.median(self._agreeing))
+        tolerance = self.settings.estimate_tolerance
+        if any(abs(w / median - 1.0) > tolerance for w in self._agreeing):
+            self._agreeing = [omega_n_rad_s]
+
+    def decide(self, time_s: float) -> ModeDecision:
+        """The mode for the next block, at simulation time ``time_s`` (end of this block)."""
+        s = self.settings
+        in_mode_s = time_s - self.mode_since_s
+        reason = ""
+        if self.mode == CLOSED_LOOP:
+            l_c = self.closed_loop_observer
+            if in_mode_s >= s.min_closed_loop_s and l_c > self.closed_loop_threshold:
+                reason = (f"L_c {l_c:.4g} > L_c0 {self.closed_loop_threshold:.4g} after "
+                          f"{in_mode_s:.3f} s in closed loop: identifying")
+                self._switch(OPEN_LOOP_IDENTIFICATION, time_s)
+        else:
+            done, l_o = self._identified()
+            if in_mode_s >= s.min_identification_s and done:
+                reason = (f"identification complete (L_o {l_o:.4g}) after {in_mode_s:.3f} s: "
+                          "closing the loop")
+                self._switch(CLOSED_LOOP, time_s)
+        std = s.identification_std_v if self.mode == OPEN_LOOP_IDENTIFICATION else 0.0
+        return ModeDecision(self.mode, self.closed_loop_observer, self.open_loop_observer, std,
+                            reason)
+
+    def _identified(self) -> tuple[bool, float]:
+        l_o = self.open_loop_observer
+        if math.isfinite(self._forgetting_factor):
+            return l_o > (1.0 + self.settings.lambda_min) / 2.0, l_o
+        return len(self._agreeing) >= self.settings.min_estimates, l_o
+
+    def _switch(self, mode: int, time_s: float) -> None:
+        self.mode, self.mode_since_s = mode, time_s
+        self._forgetting_factor = math.nan
+        self._agreeing = []
+        self._observed = False

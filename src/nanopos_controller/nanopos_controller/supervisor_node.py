@@ -1,0 +1,80 @@
+"""The ``supervisor`` node: POEDM mode switching (``poedm.Poedm``) for one axis.
+
+It answers every sensor block with one ``SupervisorMode`` (a lockstep peer of the rig): the
+mode the rig is to run from the next block on, the two observers and, in identification, the
+standard deviation of the identification noise. With ``wait_for_estimate`` it answers block k
+only once estimate k has arrived as well, so that its decision depends on the same data in
+every run.
+"""
+from __future__ import annotations
+
+import numpy as np
+from rclpy.node import Node
+
+from nanopos_common.entry import run_node
+from nanopos_common.params import declare_schema
+from nanopos_common.qos import BLOCKS, EVENTS, LATCHED
+from nanopos_interfaces.msg import ParameterEstimate, SensorBlock, SupervisorMode
+
+from .poedm import Poedm
+from .supervisor_settings import SUPERVISOR_PARAMETERS, supervisor_settings
+
+__all__ = ["Supervisor", "main"]
+
+
+class Supervisor(Node):
+    def __init__(self):
+        super().__init__("supervisor")
+        values = declare_schema(self, SUPERVISOR_PARAMETERS, supervisor_settings,
+                                read_only=[p.name for p in SUPERVISOR_PARAMETERS])
+        settings, self.wait_for_estimate = supervisor_settings(values)
+        self.poedm = Poedm(settings)
+        self.mode_pub = self.create_publisher(SupervisorMode, "mode", LATCHED)
+        self.create_subscription(SensorBlock, "sensor", self._on_block, BLOCKS)
+        self.create_subscription(ParameterEstimate, "estimate", self._on_estimate, EVENTS)
+        self.blocks: dict[int, SensorBlock] = {}
+        self.estimates: dict[int, ParameterEstimate] = {}
+        self.next_block = None
+
+    def _on_block(self, msg: SensorBlock):
+        self.blocks[msg.block] = msg
+        self._answer_ready()
+
+    def _on_estimate(self, msg: ParameterEstimate):
+        self.estimates[msg.block] = msg
+        self._answer_ready()
+
+    def _answer_ready(self):
+        """Answer blocks in order, each once its data (and estimate, if waited for) is in."""
+        if self.next_block is None and self.blocks:
+            self.next_block = min(self.blocks)
+        while self.next_block in self.blocks and (
+                not self.wait_for_estimate or self.next_block in self.estimates):
+            block = self.blocks.pop(self.next_block)
+            estimate = self.estimates.pop(self.next_block, None)
+            self.poedm.observe_block(np.asarray(block.reference), np.asarray(block.sensor_v))
+            if estimate is not None:
+                self.poedm.observe_estimate(estimate.converged, estimate.omega_n_rad_s,
+                                            estimate.forgetting_factor,
+                                            has_forgetting=estimate.method == "vff_rls")
+            end_s = (block.first_sample + len(block.sensor_v)) * block.sample_time_s
+            decision = self.poedm.decide(end_s)
+            msg = SupervisorMode(block=block.block, mode=decision.mode,
+                                 closed_loop_observer=decision.closed_loop_observer,
+                                 open_loop_observer=decision.open_loop_observer,
+                                 identification_std_v=decision.identification_std_v,
+                                 reason=decision.reason)
+            msg.header.stamp = estimate.header.stamp if estimate is not None else block.header.stamp
+            msg.header.frame_id = self.get_namespace()
+            self.mode_pub.publish(msg)
+            if decision.reason:
+                self.get_logger().info(f"block {block.block}: {decision.reason}")
+            self.next_block += 1
+
+
+def main(args=None):
+    raise SystemExit(run_node(Supervisor, args))
+
+
+if __name__ == "__main__":
+    main()
