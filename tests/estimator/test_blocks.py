@@ -84,3 +84,17 @@ def test_reset_is_reported_once():
     second = _feed(estimator, blocks[2])
     assert first.reason == "reset requested" and second.reason == ""
     assert first.restarts >= 1
+
+
+def test_saturated_adc_gives_no_wrong_estimate():
+    """A step that drives the ADC into its range limit: the clipped response is not a linear
+    system's, and no estimate more than 3 % off may be accepted from it."""
+    loop = SampleLoop(load_plant("seed000_x"), DaqChain(dac=Converter(0),
+                                                       adc=Converter(0, -0.12, 0.12),
+                                                       sensor_noise_std_v=1e-4),
+                      T_S, Step(0.2, start_s=0.001), seed=2)
+    estimator = BlockEstimator("algebraic", {})
+    answers = [_feed(estimator, loop.run_block(30)) for _ in range(100)]
+    true_omega = load_plant("seed000_x").modes[0].omega_n_rad_s
+    accepted = [a for a in answers if a.converged]
+    assert all(abs(a.omega_n_rad_s / true_omega - 1) <= 0.03 for a in accepted), accepted

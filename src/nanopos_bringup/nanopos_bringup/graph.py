@@ -24,12 +24,18 @@ def _node(name: str):
     return node
 
 
-def list_nodes(out=sys.stdout) -> int:
+def list_nodes(out=sys.stdout, wait_s: float = 5.0) -> int:
+    """Print every node's full name; waits up to ``wait_s`` for discovery to find one."""
     node = _node("nanopos_node_list")
     try:
-        names = sorted(f"{ns.rstrip('/')}/{name}"
-                       for name, ns in node.get_node_names_and_namespaces()
-                       if name != "nanopos_node_list")
+        deadline = time.monotonic() + wait_s
+        while True:
+            names = sorted(f"{ns.rstrip('/')}/{name}"
+                           for name, ns in node.get_node_names_and_namespaces()
+                           if name != "nanopos_node_list")
+            if names or time.monotonic() > deadline:
+                break
+            rclpy.spin_once(node, timeout_sec=0.1)
         for name in names:
             print(name, file=out)
     finally:

@@ -29,7 +29,7 @@ from nanopos_plant.presets import config_dir
 from .scenario import NodeLaunch, Scenario, load_scenario
 from .summary import RunSummary, summarize
 
-__all__ = ["launch", "executable_path", "node_environment", "Process"]
+__all__ = ["launch", "executable_path", "node_environment", "node_command", "Process"]
 
 STOP_GRACE_S = 10.0
 _PR_SET_PDEATHSIG = 1
@@ -77,6 +77,19 @@ def _params_file(node: NodeLaunch, folder: pathlib.Path) -> pathlib.Path:
     path = folder / f"{fqn.strip('/').replace('/', '.')}.yaml"
     path.write_text(yaml.safe_dump({fqn: {"ros__parameters": values}}, sort_keys=False))
     return path
+
+
+def node_command(node: NodeLaunch, params_dir: pathlib.Path) -> list[str]:
+    """The command that runs ``node`` as the launcher does: its executable, namespace, name,
+    a parameters file written to ``params_dir`` and, for every node but the rig (the clock's
+    source), simulation time."""
+    params = _params_file(node, params_dir)
+    command = [str(executable_path(node.package, node.executable)), "--ros-args",
+               "-r", f"__ns:={node.namespace}", "-r", f"__node:={node.name}",
+               "--params-file", str(params)]
+    if node.executable != "rig":
+        command += ["-p", "use_sim_time:=true"]
+    return command
 
 
 @dataclasses.dataclass
@@ -156,13 +169,8 @@ def launch(scenario: Scenario | str | os.PathLike, *, duration_s: float | None =
                 str(executable_path("nanopos_bringup", "recorder")), "--ros-args",
                 "--params-file", str(recorder_params)], logs, node_env))
         for node in scenario.nodes:
-            params = _params_file(node, params_dir)
-            command = [str(executable_path(node.package, node.executable)), "--ros-args",
-                       "-r", f"__ns:={node.namespace}", "-r", f"__node:={node.name}",
-                       "--params-file", str(params)]
-            if node.executable != "rig":
-                command += ["-p", "use_sim_time:=true"]
-            processes.append(_start(f"{node.namespace}/{node.name}", command, logs, node_env))
+            processes.append(_start(f"{node.namespace}/{node.name}",
+                                    node_command(node, params_dir), logs, node_env))
         say(f"launched {scenario.name}: {len(processes)} processes, logs in {logs}")
         rigs = [p for p in processes if p.label.endswith("/rig")]
         _wait_for_rigs(rigs, processes, say)
