@@ -139,12 +139,13 @@ def _pid_of(run_dir, label):
     raise AssertionError(f"no process for {label}")
 
 
+
 def test_recorder_killed_leaves_a_readable_file(processes, tmp_path):
     run_dir = tmp_path / "run"
     launch = processes.nanopos("launch", str(_long_scenario(tmp_path, "realtime")),
                                "--record", str(run_dir))
     _wait_for(run_dir / "logs" / "x.rig.log", "progress: block 3", launch, timeout_s=90)
-    os.kill(_pid_of_recorder(run_dir), signal.SIGKILL)
+    os.kill(_pid_of(run_dir, "recorder"), signal.SIGKILL)
     time.sleep(0.5)
     launch.send_signal(signal.SIGINT)
     launch.communicate(timeout=60)
@@ -153,16 +154,3 @@ def test_recorder_killed_leaves_a_readable_file(processes, tmp_path):
     assert not reader.complete and "ends early" in reader.problem
     assert len(blocks) > 500 and blocks == [30 * k for k in range(len(blocks))]
     assert not (run_dir / "bag" / "metadata.yaml").exists()
-
-
-def _pid_of_recorder(run_dir):
-    needle = str(run_dir / "params" / "recorder.yaml").encode()
-    for entry in os.listdir("/proc"):
-        if entry.isdigit():
-            try:
-                with open(f"/proc/{entry}/cmdline", "rb") as f:
-                    if needle in f.read():
-                        return int(entry)
-            except OSError:
-                continue
-    raise AssertionError("no recorder process")

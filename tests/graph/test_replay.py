@@ -99,3 +99,16 @@ def test_replay_rejects_bad_options(processes, recorded):
     proc = processes.nanopos("replay", "/no/such/recording")
     out, _ = proc.communicate(timeout=60)
     assert proc.returncode == 2 and "no such file" in out
+
+
+def test_remap_and_start_offset(recorded, processes, python):
+    """--remap publishes a topic under another name; --start-offset skips the first seconds."""
+    replay = processes.nanopos("replay", str(recorded / "bag"), "--topics", "/x/sensor",
+                               "--remap", "/x/sensor:=/z/sensor", "--start-offset", "0.1",
+                               "--loop", "--rate", "0.2")
+    echo = subprocess.run([python, "-m", "nanopos_bringup.cli", "topic", "echo", "/z/sensor",
+                           "--count", "3", "--field", "first_sample"], env=processes.env,
+                          capture_output=True, text=True, timeout=60)
+    assert replay.poll() is None, replay.communicate()[0]
+    first = [int(line) for line in echo.stdout.split() if line.isdigit()]
+    assert len(first) == 3 and all(f >= 3000 for f in first), echo.stdout   # from 0.1 s on
