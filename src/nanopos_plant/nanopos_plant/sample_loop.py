@@ -53,6 +53,14 @@ class DiscreteChain:
     c: np.ndarray
     d_n: float
 
+    def packed(self) -> np.ndarray:
+        """``[[a, b_u, b_n], [c, 0, d_n]]`` as one contiguous array for the compiled loop."""
+        n = self.a.shape[0]
+        out = np.zeros((n + 1, n + 2))
+        out[:n, :n], out[:n, n], out[:n, n + 1] = self.a, self.b_u, self.b_n
+        out[n, :n], out[n, n + 1] = self.c, self.d_n
+        return out
+
 
 def _continuous_chain(plant: ModalPlant, daq: DaqChain):
     """Continuous ``(A, B, C, D)`` with inputs ``[u_dac, noise]``; state ``[W_rc, G, W_aa]``."""
@@ -115,30 +123,39 @@ def _quantise(value, lo, hi, step):
 
 
 @jit
-def _run_segment(a, b_u, b_n, c, d_n, x, law_id, params, state, reference, drive, noise,
-                 dac, amp_limit_v, adc, out_u, out_y):
-    """Step ``len(reference)`` samples in place; ``dac``/``adc`` are ``[lo, hi, step]``."""
+def _run_segment(chain, x, law_id, params, state, inputs, start, stop, limits, outputs):
+    """Step samples ``start..stop-1`` in place.
+
+    ``chain`` packs the discrete chain as ``[[a, b_u, b_n], [c, 0, d_n]]``; ``inputs`` holds
+    the reference, the unit-variance identification noise and the unit-variance sensor noise
+    (rows); ``limits`` is ``[dac lo, hi, step, amplifier input limit, adc lo, hi, step,
+    identification std, sensor noise std]``; ``outputs`` receives ``u`` and ``y`` (rows).
+    Few arguments keep numba's per-call dispatch cheap at small blocks.
+    """
     n = x.shape[0]
     x_next = np.empty(n)
-    for k in range(reference.shape[0]):
-        y_analog = d_n * noise[k]
+    drive_std, noise_std = limits[7], limits[8]
+    d_n = chain[n, n + 1]
+    for k in range(start, stop):
+        noise = noise_std * inputs[2, k]
+        y_analog = d_n * noise
         for i in range(n):
-            y_analog += c[i] * x[i]
-        y = _quantise(y_analog, adc[0], adc[1], adc[2])
-        u = control_step(law_id, params, state, reference[k] + drive[k], y)
-        u = _quantise(u, dac[0], dac[1], dac[2])
-        if u > amp_limit_v:
-            u = amp_limit_v
-        elif u < -amp_limit_v:
-            u = -amp_limit_v
+            y_analog += chain[n, i] * x[i]
+        y = _quantise(y_analog, limits[4], limits[5], limits[6])
+        u = control_step(law_id, params, state, inputs[0, k] + drive_std * inputs[1, k], y)
+        u = _quantise(u, limits[0], limits[1], limits[2])
+        if u > limits[3]:
+            u = limits[3]
+        elif u < -limits[3]:
+            u = -limits[3]
         for i in range(n):
-            acc = b_u[i] * u + b_n[i] * noise[k]
+            acc = chain[i, n] * u + chain[i, n + 1] * noise
             for j in range(n):
-                acc += a[i, j] * x[j]
+                acc += chain[i, j] * x[j]
             x_next[i] = acc
         x[:] = x_next
-        out_u[k] = u
-        out_y[k] = y
+        outputs[0, k] = u
+        outputs[1, k] = y
 
 
 @dataclasses.dataclass(frozen=True)
@@ -184,8 +201,6 @@ class SampleLoop:
         self._events = sorted(events, key=lambda e: e.time_s)
         self._chain = discretise_chain(plant, daq, sample_time_s)
         self._x = np.zeros(self._chain.a.shape[0])
-        self._dac = np.array([daq.dac.min_v, daq.dac.max_v, daq.dac.step_v])
-        self._adc = np.array([daq.adc.min_v, daq.adc.max_v, daq.adc.step_v])
         noise_seed, drive_seed = np.random.SeedSequence(seed).spawn(2)
         self._noise_rng = np.random.default_rng(noise_seed)
         self._drive_rng = np.random.default_rng(drive_seed)
@@ -200,8 +215,8 @@ class SampleLoop:
         self._set_aside: tuple[ControlLaw, np.ndarray, np.ndarray] | None = None
         self.sample_index = 0
         self.block_index = 0
-        self._amp_limit_v = daq.dac_input_limit_v
-        self._ahead = [np.empty(0), np.empty(0), np.empty(0)]
+        self._packed = self._chain.packed()
+        self._ahead = np.empty((3, 0))
         self._ahead_used = 0
         self.plant_changes = [PlantChange(0, plant, "initial")]
 
@@ -266,37 +281,42 @@ class SampleLoop:
 
     def warm_up(self) -> None:
         """Compile (or load from the cache) the per-sample code without running a sample."""
-        empty = np.empty(0)
-        _run_segment(self._chain.a, self._chain.b_u, self._chain.b_n, self._chain.c,
-                     self._chain.d_n, self._x.copy(), self._law.law_id, self._params,
-                     self._state.copy(), empty, empty, empty, self._dac,
-                     self.daq.dac_input_limit_v, self._adc, empty.copy(), empty.copy())
+        _run_segment(self._packed, self._x.copy(), self._law.law_id, self._params,
+                     self._state.copy(), np.zeros((3, 0)), 0, 0, self._limits(),
+                     np.zeros((2, 0)))
 
-    def _inputs(self, n_samples: int):
-        """Reference and unit-variance noise streams for the next ``n_samples``, produced ahead
-        in chunks (the streams are the same as sample-by-sample draws; only the cost falls)."""
-        if self._ahead_used + n_samples > self._ahead[0].shape[0]:
+    def _limits(self) -> np.ndarray:
+        return np.array([self.daq.dac.min_v, self.daq.dac.max_v, self.daq.dac.step_v,
+                         self.daq.dac_input_limit_v, self.daq.adc.min_v, self.daq.adc.max_v,
+                         self.daq.adc.step_v, self._identification_std_v,
+                         self.daq.sensor_noise_std_v])
+
+    def _inputs(self, n_samples: int) -> np.ndarray:
+        """Reference and unit-variance noise streams (rows) for the next ``n_samples``, made
+        ahead in chunks (the streams are the same as sample-by-sample draws; only the cost
+        falls)."""
+        if self._ahead_used + n_samples > self._ahead.shape[1]:
             n_new = max(n_samples, _LOOKAHEAD_SAMPLES)
-            rest = [a[self._ahead_used:] for a in self._ahead]
-            first = self.sample_index + rest[0].shape[0]
+            rest = self._ahead[:, self._ahead_used:]
+            first = self.sample_index + rest.shape[1]
             time_s = (first + np.arange(n_new)) * self.sample_time_s
-            fresh = (self.reference.evaluate(time_s), self._noise_rng.standard_normal(n_new),
-                     self._drive_rng.standard_normal(n_new))
-            self._ahead = [np.concatenate([r, f]) for r, f in zip(rest, fresh)]
+            fresh = np.vstack([self.reference.evaluate(time_s),
+                               self._drive_rng.standard_normal(n_new),
+                               self._noise_rng.standard_normal(n_new)])
+            self._ahead = np.ascontiguousarray(np.hstack([rest, fresh]))
             self._ahead_used = 0
-        used = slice(self._ahead_used, self._ahead_used + n_samples)
+        start = self._ahead_used
         self._ahead_used += n_samples
-        return tuple(a[used] for a in self._ahead)
+        return start
 
     def run_block(self, n_samples: int) -> Block:
         """Run ``n_samples`` samples and return what the DAQ saw."""
         self._apply_pending()
         first = self.sample_index
-        reference, unit_noise, unit_drive = self._inputs(n_samples)
-        noise = unit_noise * self.daq.sensor_noise_std_v
-        drive = unit_drive * self._identification_std_v
-        actuator = np.empty(n_samples)
-        sensor = np.empty(n_samples)
+        offset = self._inputs(n_samples)
+        outputs = np.empty((2, n_samples))
+        window = self._ahead[:, offset:offset + n_samples]
+        limits = self._limits()
         changes = []
         start = 0
         while start < n_samples:
@@ -307,14 +327,11 @@ class SampleLoop:
                     changes.append(self._apply_event(self._events.pop(0), first + start))
                     continue
                 stop = min(stop, event_sample - first)
-            seg = slice(start, stop)
-            _run_segment(self._chain.a, self._chain.b_u, self._chain.b_n, self._chain.c,
-                         self._chain.d_n, self._x, self._law.law_id, self._params, self._state,
-                         reference[seg], drive[seg], noise[seg], self._dac,
-                         self._amp_limit_v, self._adc, actuator[seg], sensor[seg])
+            _run_segment(self._packed, self._x, self._law.law_id, self._params, self._state,
+                         window, start, stop, limits, outputs)
             start = stop
-        block = Block(self.block_index, first, self.mode, self._law.name, reference.copy(),
-                      actuator, sensor, tuple(changes))
+        block = Block(self.block_index, first, self.mode, self._law.name, window[0].copy(),
+                      outputs[0], outputs[1], tuple(changes))
         self.sample_index += n_samples
         self.block_index += 1
         return block
@@ -322,6 +339,7 @@ class SampleLoop:
     def _apply_event(self, event, sample: int) -> PlantChange:
         self.plant = event.apply(self.plant)
         self._chain = discretise_chain(self.plant, self.daq, self.sample_time_s)
+        self._packed = self._chain.packed()
         change = PlantChange(sample, self.plant, event.reason)
         self.plant_changes.append(change)
         return change
