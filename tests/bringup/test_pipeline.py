@@ -85,3 +85,23 @@ def test_pi2_windup_scenario_recovers_from_every_saturation():
         verdict = check_plant_loop("pi2", np.array(decision.values), rig.plant, rig.daq,
                                    sample_time_s=t_s)
         assert verdict.stable, verdict.reason
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_poedm_recentres_the_notch_after_the_resonance_moves(seed):
+    """seed 001 Sec. 5 (poedm.yaml, 56 -> 40 Hz at 6 s): the supervisor leaves closed loop
+    after the change, the notch is re-centred within 2 Hz of 40 Hz from the identification's
+    estimates, and the loop is closed again."""
+    import math
+
+    scenario = _with_seed(load_scenario("poedm"), "/x", seed)
+    run = run_pipeline(scenario, "/x")
+    switches = [(block, d.mode) for block, d in run.modes if d.reason]
+    change_block = 6000
+    assert switches and switches[0][0] > change_block and switches[0][1] == 1
+    assert switches[-1][1] == 0
+    accepted = [d for block, d in run.tunings if d.accepted and block > change_block]
+    centre_hz = accepted[-1].values[2] / (2 * math.pi)
+    assert abs(centre_hz - 40.0) <= 2.0
+    error = run.sensor_v - run.reference
+    assert np.sqrt(np.mean(error[-5000:] ** 2)) < 0.2       # tracking again, not diverging

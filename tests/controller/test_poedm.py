@@ -22,21 +22,34 @@ def _run_closed(poedm, error_v, blocks, t0=0.0):
 
 
 def test_stays_closed_while_tracking_within_the_band():
-    poedm = Poedm(PoedmSettings(min_closed_loop_s=0.01))
+    poedm = Poedm(PoedmSettings(closed_loop_observer="error_band", min_closed_loop_s=0.01))
     decisions = _run_closed(poedm, 0.01, 200)       # 2 % error < a - 1 = 5 %
     assert all(d.mode == CLOSED_LOOP for d in decisions)
 
 
 def test_leaves_closed_loop_when_the_error_leaves_the_band_after_t_c0():
-    poedm = Poedm(PoedmSettings(min_closed_loop_s=0.05, identification_std_v=0.3))
+    poedm = Poedm(PoedmSettings(closed_loop_observer="error_band", min_closed_loop_s=0.05,
+                                identification_std_v=0.3))
     decisions = _run_closed(poedm, 0.1, 100)        # 20 % error
     switch = next(k for k, d in enumerate(decisions) if d.mode == OPEN_LOOP_IDENTIFICATION)
     assert switch == 49                              # at t_c0 = 50 ms, not before
     assert decisions[switch].identification_std_v == 0.3 and "L_c" in decisions[switch].reason
 
 
+def test_error_growth_ignores_a_steady_lag_and_catches_ringing():
+    poedm = Poedm(PoedmSettings(min_closed_loop_s=0.05, error_growth_limit=3.0))
+    steady = _run_closed(poedm, 0.04, 200)            # 8 % lag of |r|: the loop's own level
+    assert all(d.mode == CLOSED_LOOP for d in steady)
+    growing = []
+    for k in range(200):
+        poedm.observe_block(R, R + 0.04 * 1.05**k)
+        growing.append(poedm.decide(0.2 + (k + 1) * 1e-3))
+    assert growing[-1].mode == OPEN_LOOP_IDENTIFICATION
+    assert "L_c" in next(d.reason for d in growing if d.reason)
+
+
 def test_identification_completes_on_agreeing_estimates_after_t_o0():
-    poedm = Poedm(PoedmSettings(min_closed_loop_s=0.0, min_identification_s=0.05,
+    poedm = Poedm(PoedmSettings(closed_loop_observer="error_band", min_closed_loop_s=0.0, min_identification_s=0.05,
                                 min_estimates=3, estimate_tolerance=0.02))
     _run_closed(poedm, 0.1, 1)
     assert poedm.mode == OPEN_LOOP_IDENTIFICATION
@@ -51,7 +64,7 @@ def test_identification_completes_on_agreeing_estimates_after_t_o0():
 
 
 def test_vff_forgetting_factor_completes_identification():
-    poedm = Poedm(PoedmSettings(min_closed_loop_s=0.0, min_identification_s=0.0,
+    poedm = Poedm(PoedmSettings(closed_loop_observer="error_band", min_closed_loop_s=0.0, min_identification_s=0.0,
                                 lambda_min=0.98))
     _run_closed(poedm, 0.1, 1)
     poedm.observe_estimate(False, math.nan, forgetting_factor=0.985, has_forgetting=True)
@@ -67,6 +80,7 @@ def test_vff_forgetting_factor_completes_identification():
                                               "closed_loop_observer"),
     ({"wait_for_estimate": "yes"}, "wait_for_estimate"), ({"gain": 1.0}, "gain"),
     ({"identification_std_v": float("nan")}, "identification_std_v"),
+    ({"error_growth_limit": 0.5}, "error_growth_limit"),
 ])
 def test_bad_supervisor_parameters(values, key):
     with pytest.raises(ValueError) as err:

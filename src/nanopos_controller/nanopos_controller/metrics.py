@@ -1,4 +1,5 @@
-"""Tracking metrics: seed 000 Table III (ISE, IAE, ITAE) and seed 001 eqs. 14-16.
+"""Tracking metrics: seed 000 Table III (ISE, IAE, ITAE) and seed 001 eqs. 14-15 (e_m, e_rms;
+the delayed-reference k* of eq. 16 is applied by the caller).
 
 All take the error samples ``e`` and the sample time; integrals are rectangle sums
 (``sum(...) * T``), the discrete form of the paper's integrals over the record.
@@ -30,7 +31,7 @@ def itae(error, sample_time_s: float, start_s: float = 0.0) -> float:
 
 
 def rms(error) -> float:
-    """Root-mean-square error (seed 001, eq. 16: e_rms)."""
+    """Root-mean-square error (seed 001, eq. 15: e_rms)."""
     e = np.asarray(error, float)
     return float(np.sqrt(np.mean(e * e))) if e.size else float("nan")
 

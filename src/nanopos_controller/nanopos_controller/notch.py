@@ -59,9 +59,9 @@ import numpy as np
 
 from .jit import jit
 
-__all__ = ["PARAM_NAMES", "STATE_NAMES", "STATE_SIZE", "NotchDesign", "SEED001_DESIGN",
-           "default_params", "notch_params", "notch_coefficients", "step", "bumpless",
-           "linear_model"]
+__all__ = ["PARAM_NAMES", "STATE_NAMES", "STATE_SIZE", "NotchDesign", "SEED001_ANF_DESIGN",
+           "SEED001_NF_DESIGN", "default_params", "notch_params", "notch_coefficients", "step",
+           "bumpless", "linear_model"]
 
 PARAM_NAMES = ("k_p", "k_i", "notch_omega_rad_s", "notch_zeta", "notch_depth", "sample_time_s",
                "u_min_v", "u_max_v")
@@ -193,9 +193,16 @@ class NotchDesign:
                             u_min_v=u_min_v, u_max_v=u_max_v)
 
 
-SEED001_DESIGN = NotchDesign(k_p=0.0, k_i=150.0, notch_zeta=0.5)
-"""PI + notch for the seed 001 stage (unit gain, ``zeta = 0.01``, 10 kHz); how the values were
-chosen is in ``docs/seed001_control.md`` and ``scripts/reproduce_seed001_table2.py``."""
+SEED001_ANF_DESIGN = NotchDesign(k_p=0.0, k_i=100.0, notch_zeta=0.7)
+"""PI + adaptive notch for the seed 001 stage (unit gain, ``zeta = 0.01``, 10 kHz), the notch on
+the resonance. Chosen by ``scripts/reproduce_seed001_table2.py --search``
+(``docs/seed001_control.md``) among designs that keep a modulus margin of 0.1 with the notch 5 %
+off the resonance: higher gains are unstable once the notch sits 1 % above it, which the check
+``decide`` runs (the notch on the estimate) cannot see."""
+SEED001_NF_DESIGN = NotchDesign(k_p=0.0, k_i=20.0, notch_zeta=1.0)
+"""PI + fixed notch for the seed 001 stage, designed at 56 Hz and kept through the change to
+40 Hz. Chosen as :data:`SEED001_ANF_DESIGN`, but the loop must also pass the stability check
+with the resonance moved to 40 Hz, which leaves only low gains."""
 
 
 def default_params() -> np.ndarray:

@@ -19,6 +19,13 @@ observer can work):
   resonance shift leaves the band within a few periods, a well-tuned loop stays inside.
   The non-stationary form ``log10 |e|`` is the ``log_error`` observer, with ``L_c0`` a level
   of ``log10`` volts.
+- Neither form suits a PI loop tracking a triangle: its steady ramp lag alone is several per
+  cent of ``|r_1|`` and moves with the reference frequency. The ``error_growth`` observer
+  (this project's; the default) divides ``EWMA|e|`` by the smallest value it has taken since
+  the loop closed (the loop's own tracking level; counted once the average has run for
+  ``2 / observer_weight`` blocks, so that the start-up transient is not taken for it) and leaves closed loop when that ratio
+  exceeds ``error_growth_limit``: a notch left on a resonance that has moved lets the loop
+  ring, and the ratio grows by orders of magnitude, while the lag keeps it near 1.
 - ``L_o`` is the VFF-RLS forgetting factor ``lambda(k)`` against ``L_o0 = (1 + lambda_min)/2``
   (Algorithm 1; the prose's ``(1 - lambda_min)/2`` cannot be reached by a forgetting factor).
   For estimators without a forgetting factor (the algebraic one) the identification is
@@ -44,9 +51,10 @@ OPEN_LOOP_IDENTIFICATION = 1
 
 @dataclasses.dataclass(frozen=True)
 class PoedmSettings:
-    closed_loop_observer: str = "error_band"   # error_band | log_error
+    closed_loop_observer: str = "error_growth"  # error_growth | error_band | log_error
     error_range_index: float = 1.05             # a of eq. 11
     log_error_threshold: float = -2.0           # L_c0 of the log_error observer, log10 V
+    error_growth_limit: float = 3.0             # L_c0 of the error_growth observer
     observer_weight: float = 0.05               # EWMA weight per block of the error band
     min_closed_loop_s: float = 0.5              # t_c0
     min_identification_s: float = 1.0           # t_o0
@@ -56,9 +64,9 @@ class PoedmSettings:
     estimate_tolerance: float = 0.02
 
     def __post_init__(self):
-        if self.closed_loop_observer not in ("error_band", "log_error"):
-            raise ValueError(f"closed_loop_observer must be error_band or log_error, got "
-                             f"{self.closed_loop_observer!r}")
+        if self.closed_loop_observer not in ("error_growth", "error_band", "log_error"):
+            raise ValueError(f"supervisor parameter closed_loop_observer: must be error_growth, "
+                             f"error_band or log_error, got {self.closed_loop_observer!r}")
         checks = {"error_range_index": self.error_range_index > 1.0,
                   "observer_weight": 0.0 < self.observer_weight <= 1.0,
                   "min_closed_loop_s": self.min_closed_loop_s >= 0.0,
@@ -66,6 +74,7 @@ class PoedmSettings:
                   "identification_std_v": self.identification_std_v >= 0.0,
                   "lambda_min": 0.0 < self.lambda_min < 1.0,
                   "estimate_tolerance": self.estimate_tolerance > 0.0,
+                  "error_growth_limit": self.error_growth_limit > 1.0,
                   "log_error_threshold": math.isfinite(self.log_error_threshold)}
         for name, ok in checks.items():
             value = getattr(self, name)
@@ -97,6 +106,8 @@ class Poedm:
         self._error = 0.0
         self._reference = 0.0
         self._log_error = -math.inf
+        self._lowest_error = math.inf
+        self._blocks_observed = 0
         self._observed = False
         self._forgetting_factor = math.nan
         self._agreeing: list[float] = []
@@ -106,13 +117,18 @@ class Poedm:
         s = self.settings
         if s.closed_loop_observer == "log_error":
             return self._log_error
+        if s.closed_loop_observer == "error_growth":
+            return self._error / self._lowest_error if self._lowest_error > 0 else 0.0
         return self._error / self._reference if self._reference > 0 else 0.0
 
     @property
     def closed_loop_threshold(self) -> float:
         s = self.settings
-        return (s.log_error_threshold if s.closed_loop_observer == "log_error"
-                else s.error_range_index - 1.0)
+        if s.closed_loop_observer == "log_error":
+            return s.log_error_threshold
+        if s.closed_loop_observer == "error_growth":
+            return s.error_growth_limit
+        return s.error_range_index - 1.0
 
     @property
     def open_loop_observer(self) -> float:
@@ -133,6 +149,9 @@ class Poedm:
         else:
             self._error += w * (error - self._error)
             self._reference += w * (ref - self._reference)
+        self._blocks_observed += 1
+        if self._blocks_observed >= 2.0 / w:   # the EWMA has forgotten how the loop started
+            self._lowest_error = min(self._lowest_error, self._error)
         rms = float(np.sqrt(np.mean(e * e)))
         self._log_error = math.log10(rms) if rms > 0 else -math.inf
 
@@ -184,3 +203,5 @@ class Poedm:
         self._forgetting_factor = math.nan
         self._agreeing = []
         self._observed = False
+        self._lowest_error = math.inf
+        self._blocks_observed = 0

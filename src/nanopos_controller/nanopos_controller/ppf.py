@@ -150,9 +150,10 @@ class PpfDesign:
                           u_min_v=u_min_v, u_max_v=u_max_v)
 
 
-SEED001_DESIGN = PpfDesign(k_p=0.0, k_i=150.0, ppf_zeta=0.5, gain_ratio=0.5)
-"""PI + PPF for the seed 001 stage (unit gain, ``zeta = 0.01``, 10 kHz); how the values were
-chosen is in ``docs/seed001_control.md`` and ``scripts/reproduce_seed001_table2.py``."""
+SEED001_DESIGN = PpfDesign(k_p=1.2, k_i=40.0, ppf_zeta=0.7, gain_ratio=0.9)
+"""PI + PPF for the seed 001 stage (unit gain, ``zeta = 0.01``, 10 kHz), designed at 56 Hz and
+kept through the change to 40 Hz. Chosen by ``scripts/reproduce_seed001_table2.py --search``
+(``docs/seed001_control.md``)."""
 
 
 def default_params() -> np.ndarray:

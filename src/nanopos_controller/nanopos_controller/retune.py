@@ -6,7 +6,13 @@ accepted only if the estimate is finite and within the configured bounds, the sc
 gives finite gains, and the loop predicted from the estimate passes ``stability``'s check.
 
 Rules: ``irc`` is eq. 16 of seed 000; ``pi2`` is the Sec. 4 tuning of seed 003 recomputed for
-the estimate and the rig's filters (see :func:`pi2_loop_for`).
+the estimate and the rig's filters (see :func:`pi2_loop_for`). Seed 001: ``anf`` centres the
+notch of eq. 2 on the estimated resonance, with the PI gains and the notch's width fixed by
+design (``notch.SEED001_ANF_DESIGN``); ``ppf`` tunes the PPF filter to the estimate (``omega_f
+= omega_n``, ``gamma`` a fixed fraction of the inverse static gain ``omega_n**2 / sigma**2``,
+``ppf.SEED001_DESIGN``). ``notch`` is the fixed notch: its rule designs it for the mode it is
+given (``notch.SEED001_NF_DESIGN``, for an initial tuning such as a scenario's ``tune_for``),
+but ``decide`` never retunes it: every estimate is refused with the reason ``fixed notch``.
 """
 from __future__ import annotations
 
@@ -16,12 +22,12 @@ import math
 import numpy as np
 import scipy.optimize
 
-from . import conditional_pi2, irc, pi2
+from . import conditional_pi2, irc, notch, pi2, ppf
 from .kernels import get_law
 from .stability import DEFAULT_MIN_MODULUS_MARGIN, check_closed_loop
 
 __all__ = ["RigContext", "EstimateBounds", "Decision", "tuning_rule", "decide", "RULES",
-           "Retuner", "pi2_loop_for", "PI2_K_P_RATIO", "PI2_K_II_RATIO",
+           "FIXED_SCHEMES", "Retuner", "pi2_loop_for", "PI2_K_P_RATIO", "PI2_K_II_RATIO",
            "PI2_SENSOR_CUTOFF_HZ"]
 
 
@@ -185,8 +191,33 @@ def _pi2_rule(omega_n_rad_s, zeta, sigma, rig: RigContext) -> np.ndarray:
                                             beta_k_v=rig.beta_k_v)
 
 
+def _anf_rule(omega_n_rad_s, zeta, sigma, rig: RigContext) -> np.ndarray:
+    """Seed 001, eq. 2 with ``omega_n`` = the estimate; PI and notch width fixed by design."""
+    return notch.SEED001_ANF_DESIGN.params(omega_n_rad_s / (2.0 * math.pi),
+                                           sample_time_s=rig.sample_time_s,
+                                           u_min_v=rig.dac_min_v, u_max_v=rig.dac_max_v)
+
+
+def _notch_rule(omega_n_rad_s, zeta, sigma, rig: RigContext) -> np.ndarray:
+    """The fixed notch designed at the given mode (an initial tuning; never a retune)."""
+    return notch.SEED001_NF_DESIGN.params(omega_n_rad_s / (2.0 * math.pi),
+                                          sample_time_s=rig.sample_time_s,
+                                          u_min_v=rig.dac_min_v, u_max_v=rig.dac_max_v)
+
+
+def _ppf_rule(omega_n_rad_s, zeta, sigma, rig: RigContext) -> np.ndarray:
+    """PPF on the estimated mode (``ppf.PpfDesign``); PI gains fixed by design."""
+    return ppf.SEED001_DESIGN.params(omega_n_rad_s, sigma, sample_time_s=rig.sample_time_s,
+                                     u_min_v=rig.dac_min_v, u_max_v=rig.dac_max_v)
+
+
 # scheme -> rule(omega_n_rad_s, zeta, sigma, rig) -> parameter vector in the law's order
-RULES = {"irc": _irc_rule, "pi2": _pi2_rule}
+RULES = {"irc": _irc_rule, "pi2": _pi2_rule, "anf": _anf_rule, "notch": _notch_rule,
+         "ppf": _ppf_rule}
+
+FIXED_SCHEMES = {"notch": "fixed notch: the notch law keeps its designed centre and is not "
+                          "retuned from estimates (scheme anf follows them)"}
+"""Schemes whose rule gives an initial tuning only: ``decide`` refuses to retune them."""
 
 
 def tuning_rule(scheme: str):
@@ -209,6 +240,8 @@ def decide(scheme: str, omega_n_rad_s: float, zeta: float, sigma: float, *,
            rig: RigContext = RigContext(), bounds: EstimateBounds = EstimateBounds()) -> Decision:
     """The tuning for ``scheme`` from an estimate, accepted or refused with a reason."""
     rule = tuning_rule(scheme)
+    if scheme in FIXED_SCHEMES:
+        return Decision(False, FIXED_SCHEMES[scheme])
     why = bounds.check(omega_n_rad_s, zeta, sigma)
     if why:
         return Decision(False, why)

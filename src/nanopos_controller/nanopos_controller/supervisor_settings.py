@@ -12,7 +12,11 @@ __all__ = ["SUPERVISOR_PARAMETERS", "supervisor_settings"]
 _DEFAULTS = PoedmSettings()
 SUPERVISOR_PARAMETERS = (
     Parameter("closed_loop_observer", _DEFAULTS.closed_loop_observer,
-              "L_c of eq. 11: error_band (stationary) or log_error (non-stationary)"),
+              "L_c: error_growth (EWMA|e| over its lowest since the loop closed), error_band "
+              "(eq. 11, stationary) or log_error (eq. 11, non-stationary)"),
+    Parameter("error_growth_limit", _DEFAULTS.error_growth_limit,
+              "L_c0 of error_growth: closed loop is left when EWMA|e| exceeds this many times "
+              "its lowest value since the loop closed"),
     Parameter("error_range_index", _DEFAULTS.error_range_index,
               "a of eq. 11 (1.05..1.10): closed loop is left when EWMA|e| > (a - 1) EWMA|r|"),
     Parameter("log_error_threshold", _DEFAULTS.log_error_threshold,
@@ -43,7 +47,8 @@ def supervisor_settings(values: Mapping[str, Any]) -> tuple[PoedmSettings, bool]
     if not isinstance(wait, bool):
         raise ValueError(f"supervisor parameter wait_for_estimate: must be true or false, "
                          f"got {wait!r}")
-    for key in ("error_range_index", "log_error_threshold", "observer_weight",
+    for key in ("error_range_index", "log_error_threshold", "error_growth_limit",
+                "observer_weight",
                 "min_closed_loop_s", "min_identification_s", "identification_std_v",
                 "lambda_min", "estimate_tolerance"):
         if key in values and isinstance(values[key], int) and not isinstance(values[key], bool):

@@ -1,0 +1,191 @@
+"""PI + positive position feedback (seed 001, Fig. 1a): kernel, linear model, the discrete
+filter, the inner loop's stability limit, damping, bumpless retuning, anti-windup, the rig's
+loop and the ``ppf`` retuning decision."""
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from nanopos_controller import kernels, ppf
+from nanopos_controller.retune import EstimateBounds, RigContext, decide
+from nanopos_controller.stability import check_plant_loop
+from nanopos_plant.daq import DaqChain
+from nanopos_plant.modal import ModalPlant
+from nanopos_plant.reference import Sine, Triangle
+from nanopos_plant.sample_loop import SampleLoop
+
+SAMPLE_TIME_S = 1e-4  # seed 001, Sec. 5
+W56, W40 = 2 * math.pi * 56.0, 2 * math.pi * 40.0
+DESIGN = ppf.SEED001_DESIGN
+RIG = RigContext(sample_time_s=SAMPLE_TIME_S)
+BOUNDS = EstimateBounds(min_frequency_hz=10.0)
+
+
+def _stage(omega_rad_s, gain=1.0):
+    """Seed 001, eq. 1 (zeta 0.01), with static gain ``gain``."""
+    return ModalPlant.from_arrays([omega_rad_s], [0.01], [math.sqrt(gain) * omega_rad_s])
+
+
+def _params(design=DESIGN, omega_rad_s=W56, **kwargs):
+    return design.params(omega_rad_s, omega_rad_s, sample_time_s=SAMPLE_TIME_S, **kwargs)
+
+
+def test_kernel_is_its_linear_model():
+    params = ppf.ppf_params(56.0, ppf_zeta=0.6, ppf_gain=0.7, k_p=0.3, k_i=80.0,
+                            sample_time_s=SAMPLE_TIME_S, u_min_v=-1e6, u_max_v=1e6)
+    a, b, c, d = ppf.linear_model(params, SAMPLE_TIME_S)
+    rng = np.random.default_rng(4)
+    state = np.zeros(ppf.STATE_SIZE)
+    x = np.zeros(ppf.STATE_SIZE)
+    for r, y in rng.standard_normal((2000, 2)):
+        u = kernels.control_step(kernels.LAWS["ppf"].law_id, params, state, r, y)
+        assert u == pytest.approx(c @ x + d @ [r, y], rel=1e-9, abs=1e-9)
+        x = a @ x + b @ [r, y]
+        np.testing.assert_allclose(state, x, rtol=1e-9, atol=1e-9)
+
+
+def test_discrete_filter_is_the_continuous_one_at_dc_and_at_its_frequency():
+    zeta = 0.3
+    b0, b1, b2, a1, a2 = ppf.ppf_coefficients(W56, zeta, SAMPLE_TIME_S)
+
+    def response(omega):
+        z = np.exp(-1j * omega * SAMPLE_TIME_S)
+        return (b0 + b1 * z + b2 * z * z) / (1.0 + a1 * z + a2 * z * z)
+
+    assert response(0.0) == pytest.approx(1.0, abs=1e-12)
+    # prewarped: F(j omega_f) = 1 / (2 j zeta) exactly
+    assert response(W56) == pytest.approx(1.0 / (2j * zeta), abs=1e-12)
+
+
+@pytest.mark.parametrize("gain", [1.0, 4.0])
+def test_the_inner_loop_is_stable_below_the_inverse_static_gain(gain):
+    """Positive feedback through F around eq. 1: stable iff gamma G(0) < 1, whatever omega_f
+    and zeta_f (here 40 Hz against the 56 Hz mode)."""
+    for ratio, stable in ((0.97, True), (1.03, False)):
+        params = ppf.ppf_params(40.0, ppf_zeta=0.5, ppf_gain=ratio / gain, k_p=0.0, k_i=0.0,
+                                sample_time_s=SAMPLE_TIME_S)
+        verdict = check_plant_loop("ppf", params, _stage(W56, gain), DaqChain(),
+                                   sample_time_s=SAMPLE_TIME_S, min_modulus_margin=0.0)
+        assert verdict.stable is stable, verdict.reason
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    (dict(filter_hz=6000.0), "ppf_omega_rad_s"), (dict(ppf_zeta=-0.1), "ppf_zeta"),
+    (dict(ppf_gain=-1.0), "ppf_gain"), (dict(k_i=math.inf), "k_i"),
+    (dict(u_min_v=2.0, u_max_v=1.0), "u_min_v"),
+])
+def test_ppf_params_refuse_invalid_values(kwargs, name):
+    values = dict(filter_hz=56.0, ppf_zeta=0.5, ppf_gain=0.5, k_p=0.1, k_i=20.0,
+                  sample_time_s=SAMPLE_TIME_S)
+    values.update(kwargs)
+    with pytest.raises(ValueError, match=name):
+        ppf.ppf_params(values.pop("filter_hz"), **values)
+
+
+def test_linear_model_refuses_another_sample_time():
+    with pytest.raises(ValueError, match="sample_time_s"):
+        ppf.linear_model(_params(), 1.0 / 20e3)
+
+
+def test_default_params_hold_the_output_at_zero():
+    law = kernels.get_law("ppf")
+    assert law.law_id == 4 and law.param_names == ppf.PARAM_NAMES
+    state = np.zeros(law.state_size)
+    outputs = [kernels.control_step(law.law_id, law.default_params(), state, 1.0, 0.3)
+               for _ in range(10)]
+    assert outputs == [0.0] * 10
+
+
+def test_design_rule_scales_gamma_with_the_inverse_static_gain():
+    values = dict(zip(ppf.PARAM_NAMES, DESIGN.params(W40, 2.0 * W40,
+                                                     sample_time_s=SAMPLE_TIME_S)))
+    assert values["ppf_gain"] == pytest.approx(DESIGN.gain_ratio / 4.0)
+    assert values["ppf_omega_rad_s"] == pytest.approx(DESIGN.frequency_ratio * W40)
+
+
+def test_rig_tracks_a_triangle_on_the_seed001_stage():
+    loop = SampleLoop(_stage(W56), DaqChain(), SAMPLE_TIME_S, Triangle(1.0, 1.0), scheme="ppf",
+                      tuning=_params())
+    block = loop.run_block(30000)  # 3 s
+    late = slice(10000, None)
+    sensor, reference = block.sensor_v[late], block.reference[late]
+    error = min(np.max(np.abs(sensor[400:] - reference[400 - k:reference.size - k]))
+                for k in range(401))
+    print(f"largest error after the best delay {error:.4f} V of 2 V")
+    assert error < 0.04  # 2 % of the range (the paper's PPF: 5.5 % at 1 Hz)
+
+
+def _steady_amplitude(params, frequency_hz):
+    loop = SampleLoop(_stage(W56), DaqChain(), SAMPLE_TIME_S, Sine(0.1, frequency_hz),
+                      scheme="ppf", tuning=params)
+    sensor = loop.run_block(40000).sensor_v  # 4 s: the lightly damped mode settles
+    return 0.5 * np.ptp(sensor[-10000:])
+
+
+def test_ppf_damps_the_resonance():
+    """The same slow PI with and without the positive position feedback: the closed loop's
+    response near f1 peaks without it and is flattened with it."""
+    gains = dict(k_p=0.0, k_i=5.0, sample_time_s=SAMPLE_TIME_S)
+    damped = ppf.ppf_params(56.0, ppf_zeta=DESIGN.ppf_zeta, ppf_gain=DESIGN.gain_ratio, **gains)
+    undamped = ppf.ppf_params(56.0, ppf_zeta=DESIGN.ppf_zeta, ppf_gain=0.0, **gains)
+    for frequency_hz in (53.0, 56.0, 59.0):
+        peaked = _steady_amplitude(undamped, frequency_hz) / 0.1
+        flat = _steady_amplitude(damped, frequency_hz) / 0.1
+        print(f"{frequency_hz} Hz: |y/r| {peaked:.3f} without PPF, {flat:.3f} with it")
+        assert flat < 0.3 * peaked
+    assert _steady_amplitude(undamped, 56.0) / 0.1 > 1.0
+
+
+def _swap_jump(old, new, law=None, monkeypatch=None):
+    """|du| at a mid-run swap on a 5 Hz triangle and the typical per-sample change before it."""
+    if law is not None:
+        monkeypatch.setitem(kernels.LAWS, "ppf", law)
+    loop = SampleLoop(_stage(W56), DaqChain(), SAMPLE_TIME_S, Triangle(1.0, 5.0), scheme="ppf",
+                      tuning=old)
+    before = np.concatenate([loop.run_block(100).actuator_v for _ in range(53)])
+    loop.request_tuning("ppf", new)
+    after = loop.run_block(100).actuator_v
+    return abs(after[0] - before[-1]), np.median(np.abs(np.diff(before[-300:])))
+
+
+def test_rig_retuning_is_bumpless(monkeypatch):
+    old = _params()
+    retuned = dataclasses.replace(DESIGN, k_p=0.5 * DESIGN.k_p + 0.1, k_i=1.5 * DESIGN.k_i,
+                                  gain_ratio=0.5 * DESIGN.gain_ratio)
+    new = _params(retuned, W40)
+    jump, typical = _swap_jump(old, new)
+    print(f"jump {jump:.2e} V, typical per-sample change {typical:.2e} V")
+    assert jump < 2.0 * typical
+    naive = dataclasses.replace(kernels.LAWS["ppf"], bumpless=lambda o, n, state: state)
+    naive_jump, _ = _swap_jump(old, new, naive, monkeypatch)
+    print(f"with the integral kept as it was: jump {naive_jump:.2e} V")
+    assert naive_jump > 5.0 * typical
+
+
+def test_anti_windup_holds_the_integral_and_leaves_saturation_soon():
+    params = _params(u_min_v=-0.3, u_max_v=0.3)
+    state = np.zeros(ppf.STATE_SIZE)
+    for _ in range(5000):  # the stage stuck at 0 while 0.2 V is asked for
+        u = ppf.step(params, state, 0.2, 0.0)
+    # the integral stops within one increment of the limit (unchecked: k_i times 0.1 V s)
+    assert 0.3 - DESIGN.k_i * SAMPLE_TIME_S * 0.2 - 1e-12 <= u <= 0.3
+    assert DESIGN.k_p * 0.2 + DESIGN.k_i * state[0] <= 0.3
+    outputs = np.array([ppf.step(params, state, 0.0, 0.1) for _ in range(1000)])
+    assert np.argmax(outputs < u - 0.01) < 300  # within 30 ms of the error reversing
+
+
+def test_the_fixed_ppf_survives_the_change_to_40_hz():
+    verdict = check_plant_loop("ppf", _params(), _stage(W40), DaqChain(),
+                               sample_time_s=SAMPLE_TIME_S)
+    assert verdict.stable, verdict.reason
+
+
+def test_ppf_decide_tunes_the_filter_to_the_estimate():
+    decision = decide("ppf", W40, 0.01, W40, rig=RIG, bounds=BOUNDS)
+    assert decision.accepted and decision.modulus_margin >= 0.1
+    values = dict(zip(decision.names, decision.values))
+    assert values["ppf_omega_rad_s"] == pytest.approx(W40)
+    assert values["ppf_gain"] == pytest.approx(DESIGN.gain_ratio)
+    refused = decide("ppf", math.nan, 0.01, W40, rig=RIG, bounds=BOUNDS)
+    assert not refused.accepted and "not finite" in refused.reason
