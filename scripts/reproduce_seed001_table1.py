@@ -273,13 +273,18 @@ def plot(snr_db: float, seed: int, path: pathlib.Path) -> None:
         ax_l.set_title(f"{signal}: forgetting, memory T0 (RLS: lambda = 1, not drawn)")
         ax_f.grid(True, alpha=0.3)
         ax_l.grid(True, alpha=0.3)
-    axes[0, 0].legend(loc="upper right", fontsize=8, ncol=2)
-    axes[0, 1].legend(loc="lower right", fontsize=8, ncol=2)
+    # one legend below the panels, where it hides no data
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    for handle, label in zip(*axes[0, 1].get_legend_handles_labels()):
+        if label not in labels:
+            handles.append(handle)
+            labels.append(label)
+    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8)
     for ax in axes[-1]:
         ax.set_xlabel("time after the 56 -> 40 Hz change (ms)")
     fig.suptitle("Seed 001, Fig. 8 reproduced around the change (u = r1 + unit Gaussian r2, "
                  "10 kHz)")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.04, 1, 1))
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
