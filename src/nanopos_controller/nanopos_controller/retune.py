@@ -295,7 +295,7 @@ class Retuner:
             return Decision(False, "estimate made in closed loop; retune_from_mode is "
                                    "identification (seed 001: closed-loop identification fails)")
         since_s = time_s - self.last_accepted_s
-        if since_s < self.min_retune_interval_s:
+        if since_s < self.min_retune_interval_s - 1e-9:   # block times carry rounding
             return Decision(False, f"rate limit: last retune {since_s:.4f} s ago "
                                    f"(min_retune_interval_s {self.min_retune_interval_s:g})")
         decision = decide(self.scheme, omega_n_rad_s, zeta, sigma, rig=self.rig,
