@@ -124,8 +124,10 @@ def test_live_graph_tools_and_runtime_parameter_refusals(processes, python):
     assert "seed000_x" in run("param", "get", "/x/rig", "plant_preset")
     assert "read-only" in run("param", "set", "/x/rig", "seed", "3")
     rate = run("topic", "hz", "/x/sensor", "--duration", "3")
-    wall_hz = float(rate.strip().splitlines()[-2].split()[2])
-    assert 800 < wall_hz < 1200    # 1 ms blocks in realtime pacing
+    last = rate.strip().splitlines()[-2].split()
+    wall_hz, sim_hz = float(last[2]), float(last[5])
+    assert sim_hz == pytest.approx(1000.0, rel=0.02)   # 1 ms blocks of simulated time
+    assert 600 < wall_hz < 1600    # realtime pacing: about 1000 a wall second (catch-ups)
     refused = run("pacing", "warp", script=SET_PARAMETER)
     assert refused.startswith("False") and "pacing" in refused
     frozen = run("plant_preset", "seed000_y", script=SET_PARAMETER)
