@@ -6,22 +6,33 @@ For each case it prints the real-time factor (simulated s per wall s, from the r
 diagnostics in the recording, else from its log), the wall time per block, the share of it the
 rig spent waiting for its lockstep peers, and per node the CPU time spent during the run
 (per block and in total) and the peak resident memory. Cases: blocks of 30 and 300 samples
-(1 ms and 10 ms at 30 kHz) by default; ``--rates`` and ``--axes`` add the sample-rate and
-axis-count points of docs/performance.md. Each run gets its own ``ROS_DOMAIN_ID``.
+(1 ms and 10 ms at 30 kHz) by default; ``--rates``, ``--block-ms`` and ``--axes`` add the
+sample-rate and axis-count points of docs/performance.md (``--matrix``: all of them). Each run
+gets its own ``ROS_DOMAIN_ID`` (from 150, or ``NANOPOS_BENCH_DOMAIN``).
 
     source scripts/env.sh
-    python scripts/bench_graph.py [--duration 3] [--blocks 30 300] [--rates 30000 50000]
-                                  [--axes 1 2] [--no-record] [--supervisor] [--repeats 1]
+    python scripts/bench_graph.py [--duration 3] [--blocks 30 300] [--repeats 1]
+    python scripts/bench_graph.py --matrix            # 30/50 kHz x 1/10 ms x 1/2 axes
+    python scripts/bench_graph.py --rates 30000 50000 --block-ms 1 10 --axes 1 2
+    python scripts/bench_graph.py --no-record --drop controller   # what limits the graph
+    python scripts/bench_graph.py --ab DIR --blocks 30 --repeats 3  # current vs patched copy
+
+A proposed change is measured without editing the repo: copy the Python packages, patch the
+copy, and pass its folder as ``--overlay DIR`` (first on the nodes' and the launcher's
+PYTHONPATH) or ``--ab DIR`` (current code and the copy alternately, each run in a fresh
+process, with their ratio). docs/performance.md has the recipe.
 
 CPU per node: psutil on the node processes, found through ``/proc/<pid>/cmdline`` holding the
 run folder (every node gets a parameters file there), sampled every 0.1 s; "run" CPU is the
 part between the rig's first block and its last (the window the rig's own wall clock measures,
 placed by the time stamp of its "rig finished" log line), "total" includes start-up (imports,
-numba cache loads, discovery) and shutdown. Peak memory is ``VmHWM`` of each process.
+numba cache loads, discovery) and shutdown. Peak memory is ``VmHWM`` of each process. With two
+axes, "per block" counts the blocks of both.
 
 No scenario in config/scenarios has a supervisor, so it is left out unless ``--supervisor``
 adds one (with ``wait_for_estimate``, as the launcher sets it). Benchmarks are not tests:
-nothing here asserts on wall-clock time; the 2x target is reported as met or not.
+nothing here asserts on wall-clock time; the 2x target is reported as met or not. Other work
+on the machine changes the figures: every run prints the load average before and after.
 """
 from __future__ import annotations
 
@@ -477,8 +488,12 @@ def main():
     parser.add_argument("--ab", metavar="DIR",
                         help="run every case with the current code and with overlay DIR "
                              "alternately and print both with their ratio")
+    parser.add_argument("--matrix", action="store_true",
+                        help="30 and 50 kHz, 1 and 10 ms blocks, 1 and 2 axes")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.matrix:
+        args.rates, args.block_ms, args.axes = [30000.0, 50000.0], [1.0, 10.0], [1, 2]
     if args.ab:
         print(f"machine: {machine()}; {load()}")
         _ab(args)

@@ -34,6 +34,7 @@ The probe costs a little CPU of its own (printed); it is one more reader of ``se
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import struct
 import sys
@@ -176,7 +177,6 @@ def main():
                                record=not args.no_record, pacing="realtime",
                                duration_s=args.duration)
     probe = None if args.no_probe else Probe("/x")
-    import os
     run = bg.run_graph(mapping, label=f"realtime {args.duration:g} s", keep=args.keep, env=env,
                        before=probe.start if probe else None,
                        after=probe.stop if probe else None,
@@ -198,8 +198,13 @@ def main():
         applied = f["applied"]
         if applied.size:
             values, counts = np.unique(applied, return_counts=True)
-            spread = ", ".join(f"{v} blocks: {c}" for v, c in zip(values, counts))
-            print(f"  tuning for block k applied from block k + n: {spread}")
+            if len(values) <= 8:
+                spread = ", ".join(f"n = {v}: {c}" for v, c in zip(values, counts))
+            else:
+                spread = (f"n = {values[0]} for {counts[0]}, median {np.median(applied):.0f}, "
+                          f"p95 {np.percentile(applied, 95):.0f}, max {applied.max()}")
+            print(f"  tuning for block k applied from block k + n: {spread} "
+                  f"(of {applied.size} accepted)")
             print(f"  latency first sample of block k -> first sample tuned: median "
                   f"{np.median(applied) * block_s * 1e3:.3f} ms, max "
                   f"{applied.max() * block_s * 1e3:.3f} ms (best possible {2 * block_s * 1e3:g}"

@@ -11,5 +11,8 @@ source "$_nanopos_setup"
 case $_nanopos_opts in *u*) set -u ;; esac
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
+# one OpenBLAS thread per process: its worker threads cost far more than they give on 2 cores
+# shared by the graph's processes (docs/performance.md)
+export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"
 export NANOPOS_ROOT="$_nanopos_root"
 unset _nanopos_root _nanopos_setup _nanopos_opts

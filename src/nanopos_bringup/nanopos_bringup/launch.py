@@ -54,6 +54,10 @@ def node_environment(domain_id: int | None = None, base: Mapping[str, str] | Non
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
     env.setdefault("NANOPOS_CONFIG", str(config_dir()))
+    # numpy/scipy's OpenBLAS starts a thread per core; on 2 cores shared by 4-5 node processes
+    # its threads spin against each other: scipy.linalg.expm of a 4x4 took 7 ms instead of
+    # 12 us, the controller's stability check 30-45 ms instead of 3 (docs/performance.md)
+    env.setdefault("OPENBLAS_NUM_THREADS", "1")
     env["PYTHONUNBUFFERED"] = "1"
     if domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(domain_id)
