@@ -8,7 +8,6 @@ queued, then closes the file (summary, footer, ``metadata.yaml``).
 """
 from __future__ import annotations
 
-import importlib
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -22,6 +21,7 @@ from nanopos_common.qos import DEFAULT, qos_for_topic
 from nanopos_common.schema import Parameter
 
 from .bag import BagWriter
+from .messages import message_class
 
 __all__ = ["Recorder", "main", "RECORDER_PARAMETERS"]
 
@@ -42,17 +42,12 @@ def _validate(values):
         raise ValueError(f"recorder parameter types: needs one type per topic, got "
                          f"{len(values['types'])} types for {len(values['topics'])} topics")
     for type_name in values["types"]:
-        _message_class(type_name)
-
-
-def _message_class(type_name: str):
-    parts = type_name.split("/")
-    if len(parts) != 3 or parts[1] != "msg":
-        raise ValueError(f"recorder parameter types: {type_name!r} is not pkg/msg/Type")
-    try:
-        return getattr(importlib.import_module(f"{parts[0]}.msg"), parts[2])
-    except (ImportError, AttributeError):
-        raise ValueError(f"recorder parameter types: {type_name!r} cannot be imported") from None
+        if len(type_name.split("/")) != 3 or type_name.split("/")[1] != "msg":
+            raise ValueError(f"recorder parameter types: {type_name!r} is not pkg/msg/Type")
+        try:
+            message_class(type_name)
+        except ValueError as err:
+            raise ValueError(f"recorder parameter types: {err}") from None
 
 
 class Recorder(Node):
@@ -82,7 +77,7 @@ class Recorder(Node):
             self.bag.write(topic, data, self.get_clock().now().nanoseconds)
 
         self._recorded[topic] = self.create_subscription(
-            _message_class(type_name), topic, on_message, qos, raw=True)
+            message_class(type_name), topic, on_message, qos, raw=True)
 
     def _discover(self):
         for topic, types in self.get_topic_names_and_types():
