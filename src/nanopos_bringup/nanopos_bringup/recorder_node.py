@@ -15,7 +15,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
 from nanopos_common.diagnostics import diagnostic_array
-from nanopos_common.entry import run_node
+from nanopos_common.entry import run_node, stop_requested
 from nanopos_common.params import declare_schema
 from nanopos_common.qos import DEFAULT, qos_for_topic
 from nanopos_common.schema import Parameter
@@ -92,7 +92,7 @@ class Recorder(Node):
 
     def spin(self):
         last_poll = last_diagnostics = 0.0
-        while True:
+        while not stop_requested():
             self.executor_.spin_once(timeout_sec=0.1)
             now = time.monotonic()
             if self.discover and now - last_poll > 0.5:

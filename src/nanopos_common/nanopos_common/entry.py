@@ -11,9 +11,18 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
 from rclpy._rclpy_pybind11 import RCLError
 
-__all__ = ["run_node", "spin_with_timeout"]
+__all__ = ["run_node", "spin_with_timeout", "stop_requested"]
 
 SPIN_TIMEOUT_S = 0.1
+_stop = {"requested": False}
+
+
+def stop_requested() -> bool:
+    """True once SIGINT or SIGTERM has arrived: every node's loop ends at its next check and
+    ``close()`` runs. The first signal only sets this flag, so that it never lands between a
+    publish and its count (or inside a callback, dropping the message being handled); a
+    second signal stops at once."""
+    return _stop["requested"]
 
 
 def spin_with_timeout(node) -> None:
@@ -21,12 +30,14 @@ def spin_with_timeout(node) -> None:
     would never return to Python to see Ctrl-C / SIGTERM."""
     executor = rclpy.executors.SingleThreadedExecutor()
     executor.add_node(node)
-    while True:
+    while not stop_requested():
         executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
 
 
 def _interrupt(signum, frame):
-    raise KeyboardInterrupt
+    if _stop["requested"]:
+        raise KeyboardInterrupt   # a second signal: stop at once
+    _stop["requested"] = True
 
 
 def run_node(build: Callable[[], object], args=None) -> int:

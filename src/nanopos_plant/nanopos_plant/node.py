@@ -27,7 +27,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from nanopos_common.diagnostics import diagnostic_array
-from nanopos_common.entry import run_node
+from nanopos_common.entry import run_node, stop_requested
 from nanopos_common.params import declare_schema
 from nanopos_common.qos import BLOCKS, DEFAULT, EVENTS, LATCHED
 from nanopos_controller.kernels import get_law
@@ -164,7 +164,7 @@ class Rig(Node):
         while True:
             # the controller's need depends on the estimate: let both arrive first
             pending = self._waiting_for(block)
-            if not pending:
+            if not pending or stop_requested():
                 break
             if time.perf_counter() - start > timeout_s:
                 for peer in pending:
@@ -193,7 +193,7 @@ class Rig(Node):
         timeout_s = self.get_parameter("startup_timeout_s").value
         start = time.perf_counter()
         topics = {"estimator": "estimate", "supervisor": "mode", "controller": "tuning"}
-        while time.perf_counter() - start < timeout_s:
+        while time.perf_counter() - start < timeout_s and not stop_requested():
             missing_peers = [p.name for p in self._lockstep_peers()
                              if self.count_publishers(self.resolve_topic_name(topics[p.name])) == 0]
             if self.sensor_pub.get_subscription_count() >= wanted and not missing_peers:
@@ -264,7 +264,7 @@ class Rig(Node):
         self._publish_truth(self.loop.plant_changes[0])
         self.started_wall_s = time.perf_counter()
         k = 0
-        while rclpy.ok() and (total == 0 or k < total):
+        while rclpy.ok() and not stop_requested() and (total == 0 or k < total):
             block = self.loop.run_block(self.settings.block_size)
             pacing = self.runtime["pacing"]
             if pacing == "realtime":
@@ -272,7 +272,7 @@ class Rig(Node):
                 lateness = time.perf_counter() - deadline
                 if lateness > 0:
                     self.counts["deadline_misses"] += 1
-                while time.perf_counter() < deadline:
+                while time.perf_counter() < deadline and not stop_requested():
                     self.executor_.spin_once(timeout_sec=max(0.0, deadline - time.perf_counter()))
             self._publish_block(block)
             if pacing == "lockstep":
@@ -280,6 +280,8 @@ class Rig(Node):
             self._drain()
             self._publish_diagnostics()
             k += 1
+        if stop_requested():
+            return    # stopped early: close() reports the counts
         self.clock_pub.publish(Clock(clock=_stamp(self.loop.sample_index
                                                   * self.loop.sample_time_s)))
         self._publish_diagnostics(final=True)
