@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
-"""Benchmark of the whole node graph: rig + estimator + controller + recorder, one process each,
-lockstep pacing, as ``nanopos launch`` runs it.
+"""Benchmark of the whole node graph: rig + estimator + controller + recorder, one process each
+(or composed: one process per axis), lockstep pacing, as ``nanopos launch`` runs it.
 
 For each case it prints the real-time factor (simulated s per wall s, from the rig's final
 diagnostics in the recording, else from its log), the wall time per block, the share of it the
@@ -16,6 +16,8 @@ gets its own ``ROS_DOMAIN_ID`` (from 150, or ``NANOPOS_BENCH_DOMAIN``).
     python scripts/bench_graph.py --rates 30000 50000 --block-ms 1 10 --axes 1 2
     python scripts/bench_graph.py --no-record --drop controller   # what limits the graph
     python scripts/bench_graph.py --ab DIR --blocks 30 --repeats 3  # current vs patched copy
+    python scripts/bench_graph.py --compose           # each axis's nodes in one container
+    python scripts/bench_graph.py --ab-compose --repeats 3   # processes vs composed, alternately
 
 A proposed change is measured without editing the repo: copy the Python packages, patch the
 copy, and pass its folder as ``--overlay DIR`` (first on the nodes' and the launcher's
@@ -27,7 +29,8 @@ run folder (every node gets a parameters file there), sampled every 0.1 s; "run"
 part between the rig's first block and its last (the window the rig's own wall clock measures,
 placed by the time stamp of its "rig finished" log line), "total" includes start-up (imports,
 numba cache loads, discovery) and shutdown. Peak memory is ``VmHWM`` of each process. With two
-axes, "per block" counts the blocks of both.
+axes, "per block" counts the blocks of both. Composed, a process is a container (``x.container``:
+the axis's rig, estimator, controller and, on the first axis, the recorder).
 
 No scenario in config/scenarios has a supervisor, so it is left out unless ``--supervisor``
 adds one (with ``wait_for_estimate``, as the launcher sets it). Benchmarks are not tests:
@@ -84,7 +87,7 @@ def _read(name: str) -> dict:
 
 def graph_mapping(*, block_size: int = 30, sample_rate_hz: float = 30000.0, axes: int = 1,
                   record: bool = True, pacing: str = "lockstep", duration_s: float = 3.0,
-                  supervisor: bool = False, drop=()) -> dict:
+                  supervisor: bool = False, drop=(), compose: bool = False) -> dict:
     """The default scenario (X axis, IRC retuned online after a payload at 0.1 s) at the given
     block size, rate and pacing; a second axis is payload_down's Y axis (its own estimator and
     controller)."""
@@ -102,7 +105,7 @@ def graph_mapping(*, block_size: int = 30, sample_rate_hz: float = 30000.0, axes
             sections["supervisor"] = {}
         for section in drop:
             sections.pop(section, None)
-    data.update(record=record, pacing=pacing, duration_s=float(duration_s))
+    data.update(record=record, pacing=pacing, duration_s=float(duration_s), compose=compose)
     return data
 
 
@@ -173,10 +176,13 @@ class GraphRun:
 
 
 def _label(cmdline: list[str], run_dir: str) -> str | None:
-    for arg in cmdline:
-        if arg.startswith(run_dir) and arg.endswith(".yaml"):
-            return pathlib.Path(arg).stem          # x.rig, x.estimator, recorder
-    return None
+    files = [pathlib.Path(arg).stem for arg in cmdline
+             if arg.startswith(run_dir) and arg.endswith(".yaml")]
+    if not files:
+        return None
+    if any(arg.endswith("/container") for arg in cmdline):   # x.container: the axis's nodes
+        return next(f for f in files if f.endswith(".rig")).replace(".rig", ".container")
+    return files[0]                                           # x.rig, x.estimator, recorder
 
 
 def _poll(run_dir: str, nodes: dict, done: threading.Event, extra_pids=()) -> None:
@@ -288,8 +294,9 @@ def run_graph(mapping: dict, *, label: str, domain_id: int | None = None, keep: 
     axes = {}
     bag = folder / "bag"
     diagnostics = _rig_diagnostics(bag, scenario.rigs) if scenario.record and bag.exists() else {}
+    process = "container" if scenario.compose else "rig"
     for namespace in scenario.rigs:
-        log = folder / "logs" / f"{namespace.strip('/')}.rig.log"
+        log = folder / "logs" / f"{namespace.strip('/')}.{process}.log"
         blocks, sim_s, rtf, finished = _rig_from_log(log)
         values = diagnostics.get(namespace)
         if values:
@@ -304,7 +311,9 @@ def run_graph(mapping: dict, *, label: str, domain_id: int | None = None, keep: 
     start = min(a.finished_epoch - a.wall_s for a in axes.values())
     end = max(a.finished_epoch for a in axes.values())
     bag_bytes = sum(p.stat().st_size for p in bag.glob("*.mcap")) if bag.exists() else 0
-    closed = [epoch for _level, epoch, _name, text in _log_lines(folder / "logs" / "recorder.log")
+    recorder_log = (f"{next(iter(scenario.rigs)).strip('/')}.container.log" if scenario.compose
+                    else "recorder.log")
+    closed = [epoch for _level, epoch, _name, text in _log_lines(folder / "logs" / recorder_log)
               if text.startswith("recording closed")]
     result = GraphRun(label, folder, domain_id, load_before, load(), axes, nodes, summary,
                       launch_wall_s, bag_bytes, (start, end),
@@ -339,7 +348,8 @@ def use_overlay(overlay: str) -> None:
 
 def _node_order(label: str) -> tuple:
     kind = label.split(".")[-1]
-    order = {"rig": 0, "estimator": 1, "controller": 2, "supervisor": 3, "recorder": 4}
+    order = {"container": 0, "rig": 0, "estimator": 1, "controller": 2, "supervisor": 3,
+             "recorder": 4}
     return (order.get(kind, 5), label)
 
 
@@ -412,7 +422,8 @@ def _cases(args, repeats: int | None = None):
     return out
 
 
-def _run_child(args, overlay: str | None, rate: float, block: int, n_axes: int) -> dict:
+def _run_child(args, overlay: str | None, rate: float, block: int, n_axes: int,
+               compose: bool = False, tag: str | None = None) -> dict:
     """One case in a fresh process (so that the launcher, too, comes from ``overlay``)."""
     import json
     import subprocess
@@ -420,6 +431,7 @@ def _run_child(args, overlay: str | None, rate: float, block: int, n_axes: int) 
                "--blocks", str(block), "--rates", str(rate), "--axes", str(n_axes)]
     command += ["--no-record"] * args.no_record + ["--supervisor"] * args.supervisor
     command += ["--pacing", args.pacing] + (["--drop", *args.drop] if args.drop else [])
+    command += ["--compose"] * compose
     if overlay:
         command += ["--overlay", overlay] + [f"--env={e}" for e in args.env]
     env = dict(os.environ, NANOPOS_BENCH_DOMAIN=str(next(_DOMAIN)))   # a domain per run
@@ -427,7 +439,7 @@ def _run_child(args, overlay: str | None, rate: float, block: int, n_axes: int) 
     lines = result.stdout.splitlines()
     for line in lines:
         if not line.startswith("@@"):
-            print(("  [patched] " if overlay else "  [current] ") + line, flush=True)
+            print(f"  [{tag or ('patched' if overlay else 'current')}] " + line, flush=True)
     data = [line[2:] for line in lines if line.startswith("@@")]
     if result.returncode or not data:
         raise RuntimeError(f"case failed ({result.returncode}): {result.stderr[-2000:]}")
@@ -435,21 +447,33 @@ def _run_child(args, overlay: str | None, rate: float, block: int, n_axes: int) 
 
 
 def _ab(args) -> None:
-    """Current code and ``--ab OVERLAY`` alternately, ``--repeats`` times per case."""
+    """Two variants alternately, ``--repeats`` times per case: the current code and
+    ``--ab OVERLAY`` ("current", "patched"), or ``--ab-compose``: a process per node and a
+    container per axis ("processes", "composed")."""
     import statistics
-    print(f"A/B: current repo vs overlay {args.ab} (env {' '.join(args.env) or '-'}), "
-          f"alternating, {args.repeats} run(s) each")
+    if args.ab_compose:
+        a, b = "processes", "composed"
+        print(f"A/B: a process per node vs a container per axis, alternating, "
+              f"{args.repeats} run(s) each")
+    else:
+        a, b = "current", "patched"
+        print(f"A/B: current repo vs overlay {args.ab} (env {' '.join(args.env) or '-'}), "
+              f"alternating, {args.repeats} run(s) each")
     rows = []
     for rate, block, n_axes, _ in _cases(args, repeats=1):
-        runs = {"current": [], "patched": []}
+        runs = {a: [], b: []}
         for _ in range(args.repeats):
-            runs["current"].append(_run_child(args, None, rate, block, n_axes))
-            runs["patched"].append(_run_child(args, args.ab, rate, block, n_axes))
+            if args.ab_compose:
+                runs[a].append(_run_child(args, None, rate, block, n_axes, tag=a))
+                runs[b].append(_run_child(args, None, rate, block, n_axes, compose=True, tag=b))
+            else:
+                runs[a].append(_run_child(args, None, rate, block, n_axes))
+                runs[b].append(_run_child(args, args.ab, rate, block, n_axes))
         rows.append((_case_label(rate, block, n_axes), runs))
     print()
     print(f"{'case':<34}{'':<9}{'RTF runs':>20}{'median':>8}{'CPU us/blk':>12}  per node")
     for label, runs in rows:
-        for which in ("current", "patched"):
+        for which in (a, b):
             rtf = [f["rtf"] for f in runs[which]]
             nodes = sorted(runs[which][0]["cpu"], key=_node_order)
             per_node = {n: statistics.median(1e6 * f["cpu"].get(n, 0) / max(f["blocks"], 1)
@@ -459,9 +483,9 @@ def _ab(args) -> None:
             print(f"{label:<34}{which:<9}{', '.join(f'{v:.3f}' for v in rtf):>20}"
                   f"{statistics.median(rtf):>8.3f}{total:>12.0f}  "
                   + " ".join(f"{n} {v:.0f}" for n, v in per_node.items()))
-        ratio = (statistics.median(f["rtf"] for f in runs["patched"])
-                 / statistics.median(f["rtf"] for f in runs["current"]))
-        print(f"{label:<34}{'ratio':<9}{'':>20}{ratio:>8.2f}  (patched / current, same session)")
+        ratio = (statistics.median(f["rtf"] for f in runs[b])
+                 / statistics.median(f["rtf"] for f in runs[a]))
+        print(f"{label:<34}{'ratio':<9}{'':>20}{ratio:>8.2f}  ({b} / {a}, same session)")
 
 
 def main():
@@ -488,13 +512,19 @@ def main():
     parser.add_argument("--ab", metavar="DIR",
                         help="run every case with the current code and with overlay DIR "
                              "alternately and print both with their ratio")
+    parser.add_argument("--compose", action="store_true",
+                        help="each axis's nodes in one container process (the recorder in the "
+                             "first axis's)")
+    parser.add_argument("--ab-compose", action="store_true",
+                        help="run every case as a process per node and composed, alternately, "
+                             "and print both with their ratio")
     parser.add_argument("--matrix", action="store_true",
                         help="30 and 50 kHz, 1 and 10 ms blocks, 1 and 2 axes")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.matrix:
         args.rates, args.block_ms, args.axes = [30000.0, 50000.0], [1.0, 10.0], [1, 2]
-    if args.ab:
+    if args.ab or args.ab_compose:
         print(f"machine: {machine()}; {load()}")
         _ab(args)
         print(f"after: {load()}")
@@ -510,13 +540,16 @@ def main():
         nodes = ["rig"] + [n for n in ("estimator (algebraic)", "controller (IRC)")
                            if n.split()[0] not in args.drop]
         nodes += ["supervisor"] * args.supervisor + ["recorder"] * (not args.no_record)
-        print(f"graph: {' + '.join(nodes)}, {args.pacing}, {args.duration:g} s simulated per "
-              "run, default scenario (payload at 0.1 s)")
+        print(f"graph: {' + '.join(nodes)}, "
+              + ("composed (a container per axis), " if args.compose else "a process each, ")
+              + f"{args.pacing}, {args.duration:g} s simulated per run, default scenario "
+              "(payload at 0.1 s)")
     results = []
     for rate, block, n_axes, _ in _cases(args):
         mapping = graph_mapping(block_size=block, sample_rate_hz=rate, axes=n_axes,
                                 record=not args.no_record, duration_s=args.duration,
-                                supervisor=args.supervisor, drop=args.drop, pacing=args.pacing)
+                                supervisor=args.supervisor, drop=args.drop, pacing=args.pacing,
+                                compose=args.compose)
         run = run_graph(mapping, label=_case_label(rate, block, n_axes), keep=args.keep,
                         env=env)
         print_run(run)

@@ -4,6 +4,7 @@
 
     source scripts/env.sh
     python scripts/bench_realtime.py [--duration 60] [--block 30] [--rate 30000] [--no-record]
+                                     [--compose] [--supervisor]
 
 Missed blocks are the rig's own count (``deadline_misses`` in its final diagnostics, read from
 the recording; its log when not recording): a block computed after its deadline
@@ -161,6 +162,9 @@ def main():
     parser.add_argument("--env", action="append", default=[], metavar="KEY=VALUE")
     parser.add_argument("--overlay", metavar="DIR")
     parser.add_argument("--keep", action="store_true")
+    parser.add_argument("--compose", action="store_true",
+                        help="the axis's nodes and the recorder in one container process")
+    parser.add_argument("--supervisor", action="store_true", help="add a POEDM supervisor")
     args = parser.parse_args()
     env = bg.node_env(args.env, args.overlay)
     if args.overlay:
@@ -172,10 +176,13 @@ def main():
               + (f" PYTHONPATH overlay {args.overlay}" if args.overlay else ""))
     print(f"realtime pacing, {args.rate / 1e3:g} kHz, blocks of {args.block} "
           f"({1e3 * block_s:g} ms), {args.duration:g} s; rig + estimator + controller"
-          f"{'' if args.no_record else ' + recorder'}{'' if args.no_probe else ' + probe'}")
+          f"{' + supervisor' if args.supervisor else ''}"
+          f"{'' if args.no_record else ' + recorder'}"
+          f"{' (composed)' if args.compose else ''}{'' if args.no_probe else ' + probe'}")
     mapping = bg.graph_mapping(block_size=args.block, sample_rate_hz=args.rate,
                                record=not args.no_record, pacing="realtime",
-                               duration_s=args.duration)
+                               duration_s=args.duration, compose=args.compose,
+                               supervisor=args.supervisor)
     probe = None if args.no_probe else Probe("/x")
     run = bg.run_graph(mapping, label=f"realtime {args.duration:g} s", keep=args.keep, env=env,
                        before=probe.start if probe else None,

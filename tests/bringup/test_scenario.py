@@ -34,6 +34,7 @@ def test_default_scenario_parameters():
     (lambda d: d.update(seed=-2), "seed"),
     (lambda d: d.update(pacing="warp"), "pacing"),
     (lambda d: d.update(record="yes"), "record"),
+    (lambda d: d.update(compose=1), "compose"),
     (lambda d: d.update(axes={}), "axes"),
     (lambda d: d["axes"].update({"1x": {}}), "axes.1x"),
     (lambda d: d["axes"]["x"].update(oracle={}), "axes.x.oracle"),

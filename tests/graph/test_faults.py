@@ -95,7 +95,7 @@ def test_killed_estimator_is_timed_out_and_resumes_when_restarted(processes, tmp
     _wait_for(rig_log, "lockstep peer estimator silent for 1 s", launch)
     restarted_log = tmp_path / "restarted.log"
     restarted = processes.node("nanopos_estimator", "estimator", "-r", "__ns:=/x",
-                               "-p", "use_sim_time:=true", "--params-file",
+                               "--params-file",
                                str(run_dir / "params" / "x.estimator.yaml"),
                                stdout=open(restarted_log, "w"))
     _wait_for(rig_log, "lockstep peer estimator is back", launch)

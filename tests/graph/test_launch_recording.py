@@ -71,3 +71,17 @@ def test_rosbags_opens_the_folder(recorded_run):
         assert reader.message_count == sum(counts.values())
     y = np.asarray(y)
     assert y.size == 3000 and np.max(y) > 0.15      # the step response rings above 0.1 V
+
+
+def test_every_message_is_placed_in_simulation_time(recorded_run):
+    """Log times come from the messages' stamps (the recorder's own diagnostics from the
+    simulation time reached): 0.1 s simulated spans 0.1 s of the recording, not wall time."""
+    path = next(pathlib.Path(recorded_run.bag_dir).glob("*.mcap"))
+    with open(path, "rb") as stream:
+        log_times_s = [message.log_time * 1e-9
+                       for _, channel, message in make_reader(stream).iter_messages()]
+    assert min(log_times_s) >= 0.0 and max(log_times_s) <= 0.1 + 1e-9
+    metadata = yaml.safe_load((pathlib.Path(recorded_run.bag_dir) / "metadata.yaml").read_text())
+    info = metadata["rosbag2_bagfile_information"]
+    assert info["duration"]["nanoseconds"] <= 100_000_000
+    assert info["starting_time"]["nanoseconds_since_epoch"] < 1_000_000

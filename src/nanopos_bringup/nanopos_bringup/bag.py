@@ -97,6 +97,12 @@ class BagWriter:
             self._last_flush = now
 
     @property
+    def last_log_time_ns(self) -> int:
+        """The latest ``log_time`` written so far (0 before the first message): the simulation
+        time the recording has reached."""
+        return self._last_ns
+
+    @property
     def message_count(self) -> int:
         return sum(t.count for t in self.topics.values())
 

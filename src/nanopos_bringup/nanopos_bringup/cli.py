@@ -2,6 +2,7 @@
 
     nanopos run PACKAGE EXECUTABLE [--ros-args ...]   as ``ros2 run``
     nanopos launch SCENARIO [--duration S] [--record DIR | --no-record] [--domain-id N]
+                   [--compose]
     nanopos record [-o DIR] [--all | TOPIC ...]
     nanopos replay RUN [--rate R] [--clock] [--loop] [--topics T ...] [--remap a:=b]
                        [--start-offset S] [--lockstep PEER]
@@ -45,7 +46,7 @@ def _cmd_launch(args) -> int:
     if args.no_record:
         scenario = dataclasses.replace(scenario, record=False)
     summary = launch(scenario, duration_s=args.duration, run_dir=args.record,
-                     domain_id=args.domain_id)
+                     domain_id=args.domain_id, compose=args.compose or None)
     print(summary.format())
     return 0 if summary.ok or summary.interrupted else 1
 
@@ -171,6 +172,9 @@ def build_parser() -> argparse.ArgumentParser:
     lau.add_argument("--record", metavar="DIR", help="run folder (default runs/<scenario>-<time>)")
     lau.add_argument("--no-record", action="store_true", help="do not record")
     lau.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID for the run's nodes")
+    lau.add_argument("--compose", action="store_true",
+                     help="each axis's nodes in one process (a container): no inter-process hops "
+                          "in the lockstep round trip (default: the scenario's compose key)")
     lau.set_defaults(func=_cmd_launch)
 
     rec = commands.add_parser("record", help="record live topics to a rosbag2-style MCAP folder")

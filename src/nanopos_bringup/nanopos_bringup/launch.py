@@ -1,5 +1,9 @@
 """Scripted launch: every node of a scenario as its own process, from the installed executables.
 
+With ``compose`` (the scenario's key, or the argument) each axis's nodes run in one process
+instead, a ``container`` (``nanopos_bringup.container``), as composable nodes in a ROS 2
+component container; the recorder joins the first axis's container.
+
 ``launch(scenario)`` writes each node's parameters to a ROS parameters file, starts the
 recorder and the peers, then the rigs (which wait for their subscribers), waits for the rigs
 to finish their duration, stops the others with SIGINT (SIGKILL after a grace period), and
@@ -26,10 +30,12 @@ from ament_index_python.packages import PackageNotFoundError, get_package_prefix
 
 from nanopos_plant.presets import config_dir
 
+from .container import container_command
 from .scenario import NodeLaunch, Scenario, load_scenario
 from .summary import RunSummary, summarize
 
-__all__ = ["launch", "executable_path", "node_environment", "node_command", "Process"]
+__all__ = ["launch", "executable_path", "node_environment", "node_command", "container_commands",
+           "Process"]
 
 STOP_GRACE_S = 10.0
 _PR_SET_PDEATHSIG = 1
@@ -84,16 +90,40 @@ def _params_file(node: NodeLaunch, folder: pathlib.Path) -> pathlib.Path:
 
 
 def node_command(node: NodeLaunch, params_dir: pathlib.Path) -> list[str]:
-    """The command that runs ``node`` as the launcher does: its executable, namespace, name,
-    a parameters file written to ``params_dir`` and, for every node but the rig (the clock's
-    source), simulation time."""
+    """The command that runs ``node`` as the launcher does: its executable, namespace, name and
+    a parameters file written to ``params_dir``.
+
+    No node is given ``use_sim_time``: the estimator, controller and supervisor stamp what they
+    publish from the data they answer (sample indices, the estimate's stamp), never from their
+    clock, and a node with simulation time takes every ``/clock`` message (one per block) in a
+    Python callback: a fifth to a quarter of their CPU at 1 ms blocks (docs/performance.md).
+    The rig still publishes ``/clock`` for recordings, replays and tools."""
     params = _params_file(node, params_dir)
-    command = [str(executable_path(node.package, node.executable)), "--ros-args",
-               "-r", f"__ns:={node.namespace}", "-r", f"__node:={node.name}",
-               "--params-file", str(params)]
-    if node.executable != "rig":
-        command += ["-p", "use_sim_time:=true"]
-    return command
+    return [str(executable_path(node.package, node.executable)), "--ros-args",
+            "-r", f"__ns:={node.namespace}", "-r", f"__node:={node.name}",
+            "--params-file", str(params)]
+
+
+def container_commands(scenario: Scenario, params_dir: pathlib.Path,
+                       recorder_params: pathlib.Path | None = None) -> dict[str, list[str]]:
+    """One ``container`` command per axis, by label ``<namespace>/container``: the axis's
+    peers and its rig, each with its parameters file written to ``params_dir``; the recorder
+    (given its parameters file) joins the first axis's."""
+    by_axis: dict[str, list] = {}
+    if recorder_params is not None:
+        first_axis = scenario.nodes[0].namespace
+        by_axis[first_axis] = [("nanopos_bringup/recorder", "/recorder", recorder_params)]
+    for node in scenario.nodes:
+        fqn = f"{node.namespace.rstrip('/')}/{node.name}"
+        by_axis.setdefault(node.namespace, []).append(
+            (f"{node.package}/{node.executable}", fqn, _params_file(node, params_dir)))
+    executable = str(executable_path("nanopos_bringup", "container"))
+    return {f"{namespace}/container": [executable] + container_command(nodes)
+            for namespace, nodes in by_axis.items()}
+
+
+def _carries_rig(label: str) -> bool:
+    return label.endswith("/rig") or label.endswith("/container")
 
 
 @dataclasses.dataclass
@@ -142,11 +172,13 @@ def _default_run_dir(scenario: Scenario) -> pathlib.Path:
 
 def launch(scenario: Scenario | str | os.PathLike, *, duration_s: float | None = None,
            run_dir: str | os.PathLike | None = None, domain_id: int | None = None,
-           out: TextIO | None = sys.stdout, env: Mapping[str, str] | None = None) -> RunSummary:
+           out: TextIO | None = sys.stdout, env: Mapping[str, str] | None = None,
+           compose: bool | None = None) -> RunSummary:
     """Run ``scenario`` to its end (or ``duration_s`` simulated seconds); the run's summary.
 
     ``run_dir`` receives ``params/``, ``logs/`` and, when the scenario records, the recording
     ``bag/`` (default ``runs/<scenario>-<time>``). ``out`` gets progress lines (None: silent).
+    ``compose`` overrides the scenario's ``compose`` (one process per axis).
     """
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
@@ -163,20 +195,27 @@ def launch(scenario: Scenario | str | os.PathLike, *, duration_s: float | None =
     started = time.monotonic()
     interrupted = False
     try:
+        recorder_params = None
         if scenario.record:
             topics = scenario.record_topics()
             recorder_params = folder / "params" / "recorder.yaml"
             recorder_params.write_text(yaml.safe_dump({"/recorder": {"ros__parameters": {
                 "output_dir": str(bag_dir), "topics": list(topics),
                 "types": list(topics.values())}}}))
-            processes.append(_start("recorder", [
-                str(executable_path("nanopos_bringup", "recorder")), "--ros-args",
-                "--params-file", str(recorder_params)], logs, node_env))
-        for node in scenario.nodes:
-            processes.append(_start(f"{node.namespace}/{node.name}",
-                                    node_command(node, params_dir), logs, node_env))
+        if scenario.compose if compose is None else compose:
+            for label, command in container_commands(scenario, params_dir,
+                                                     recorder_params).items():
+                processes.append(_start(label, command, logs, node_env))
+        else:
+            if recorder_params is not None:
+                processes.append(_start("recorder", [
+                    str(executable_path("nanopos_bringup", "recorder")), "--ros-args",
+                    "--params-file", str(recorder_params)], logs, node_env))
+            for node in scenario.nodes:
+                processes.append(_start(f"{node.namespace}/{node.name}",
+                                        node_command(node, params_dir), logs, node_env))
         say(f"launched {scenario.name}: {len(processes)} processes, logs in {logs}")
-        rigs = [p for p in processes if p.label.endswith("/rig")]
+        rigs = [p for p in processes if _carries_rig(p.label)]
         _wait_for_rigs(rigs, processes, say)
     except KeyboardInterrupt:
         interrupted = True
@@ -222,8 +261,9 @@ def _wait_for_rigs(rigs: list[Process], processes: list[Process], say) -> None:
 
 
 def _stop_all(processes: list[Process]) -> list[int]:
-    """Rigs first, then peers, the recorder last (so that it records everything)."""
-    order = sorted(processes, key=lambda p: (0 if p.label.endswith("/rig") else
+    """Rigs (and containers) first, then peers, the recorder last (so that it records
+    everything)."""
+    order = sorted(processes, key=lambda p: (0 if _carries_rig(p.label) else
                                              2 if p.label == "recorder" else 1))
     codes = {}
     for p in order:

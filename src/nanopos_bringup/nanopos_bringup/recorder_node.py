@@ -1,8 +1,10 @@
 """The ``recorder`` node: subscribes to serialized messages and writes a rosbag2-style MCAP.
 
-Parameters: ``output_dir`` (the recording folder, created), ``topics`` and ``types`` (the
+Messages are placed in the recording at their header stamp (simulation time); an unstamped
+one, and the recorder's own diagnostics, at the simulation time reached so far, so the recorder
+needs no ``/clock`` subscription of its own (``use_sim_time``). Parameters: ``output_dir`` (the recording folder, created), ``topics`` and ``types`` (the
 topics to record with their types, subscribed at start-up), ``discover`` (also record topics
-that appear later, polled every 0.5 s). Messages are taken as raw CDR bytes and written
+that appear later, looked for every 0.5 s). Messages are taken as raw CDR bytes and written
 unchanged, so what is received is what is written. On Ctrl-C/SIGTERM it takes what is still
 queued, then closes the file (summary, footer, ``metadata.yaml``).
 """
@@ -10,12 +12,12 @@ from __future__ import annotations
 
 import time
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
 from nanopos_common.diagnostics import diagnostic_array
-from nanopos_common.entry import run_node, stop_requested
+from nanopos_common.entry import make_executor, run_node, stop_requested
 from nanopos_common.params import declare_schema
 from nanopos_common.qos import DEFAULT, qos_for_topic
 from nanopos_common.schema import Parameter
@@ -33,6 +35,8 @@ RECORDER_PARAMETERS = (
     Parameter("discover", False, "also record topics that appear later"),
 )
 _IGNORED = {"/rosout", "/parameter_events"}
+DISCOVER_PERIOD_S = 0.5      # how often ``discover`` looks for new topics (wall time)
+DIAGNOSTICS_PERIOD_S = 1.0   # how often the counts go out on /diagnostics (wall time)
 
 
 def _validate(values):
@@ -51,8 +55,12 @@ def _validate(values):
 
 
 class Recorder(Node):
-    def __init__(self):
-        super().__init__("recorder")
+    def __init__(self, executor=None, **node_options):
+        """``executor``: the one ``close()`` spins to take what is still queued (a container's,
+        shared with the nodes composed with the recorder; by default its own).
+        ``node_options``: rclpy ``Node`` keyword arguments (a container's node-local ROS
+        arguments)."""
+        super().__init__("recorder", **node_options)
         values = declare_schema(self, RECORDER_PARAMETERS, _validate,
                                 read_only=[p.name for p in RECORDER_PARAMETERS])
         self.bag = BagWriter(values["output_dir"])
@@ -61,9 +69,10 @@ class Recorder(Node):
         self._recorded = {}
         for topic, type_name in zip(values["topics"], values["types"]):
             self._record(topic, type_name)
-        # rclpy's EventsExecutor costs less per message but its spin_once never returns to
-        # Python while idle, so SIGINT/SIGTERM would not be seen; the plain one does
-        self.executor_ = SingleThreadedExecutor()
+        if self.discover:
+            self.create_timer(DISCOVER_PERIOD_S, self._discover)
+        self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics)
+        self.executor_ = make_executor() if executor is None else executor
         self.executor_.add_node(self)
         self.get_logger().info(f"recording {len(self._recorded)} topics to {self.bag.path}")
 
@@ -74,7 +83,8 @@ class Recorder(Node):
         self.bag.add_topic(topic, type_name, _qos_yaml(qos))
 
         def on_message(data: bytes, topic=topic):
-            self.bag.write(topic, data, self.get_clock().now().nanoseconds)
+            # an unstamped message is placed at the simulation time reached so far
+            self.bag.write(topic, data, self.bag.last_log_time_ns)
 
         self._recorded[topic] = self.create_subscription(
             message_class(type_name), topic, on_message, qos, raw=True)
@@ -87,20 +97,12 @@ class Recorder(Node):
     def _publish_diagnostics(self):
         counts = {t.name: t.count for t in self.bag.topics.values()}
         self.diagnostics_pub.publish(diagnostic_array(
-            self.get_clock().now().to_msg(), "recorder",
+            _stamp(self.bag.last_log_time_ns), "recorder",
             {"messages_written": self.bag.message_count, **counts}, message=str(self.bag.path)))
 
     def spin(self):
-        last_poll = last_diagnostics = 0.0
         while not stop_requested():
             self.executor_.spin_once(timeout_sec=0.1)
-            now = time.monotonic()
-            if self.discover and now - last_poll > 0.5:
-                self._discover()
-                last_poll = now
-            if now - last_diagnostics > 1.0:
-                self._publish_diagnostics()
-                last_diagnostics = now
 
     def close(self):
         """Take what is still queued (until 0.3 s pass with nothing new), then finish the file."""
@@ -113,6 +115,10 @@ class Recorder(Node):
                 quiet_since = time.monotonic()
         self.bag.close()
         self.get_logger().info(f"recording closed: {written} messages in {self.bag.path}")
+
+
+def _stamp(time_ns: int) -> Time:
+    return Time(sec=time_ns // 1_000_000_000, nanosec=time_ns % 1_000_000_000)
 
 
 def _qos_yaml(qos) -> str:

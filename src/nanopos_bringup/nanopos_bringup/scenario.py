@@ -13,6 +13,7 @@ Layout::
     seed: 1
     pacing: lockstep           # lockstep | realtime | fast
     record: true               # record every topic of the graph
+    compose: false             # true: each axis's nodes in one process (nanopos_bringup.container)
     axes:
       x:                       # the namespace /x
         rig:
@@ -44,7 +45,7 @@ from nanopos_plant.rig_settings import PACING_MODES, RIG_PARAMETERS, RigSettings
 
 __all__ = ["NodeLaunch", "Scenario", "load_scenario", "scenario_from_mapping", "GRAPH_TOPICS"]
 
-_TOP_KEYS = {"description", "duration_s", "seed", "pacing", "record", "axes"}
+_TOP_KEYS = {"description", "duration_s", "seed", "pacing", "record", "compose", "axes"}
 _RIG_KEYS = {"plant", "sample_rate_hz", "block_size", "daq", "reference", "events",
              "identification_std_v", "scheme", "tuning", "lockstep_timeout_s"}
 _DAQ_KEYS = {"dac_bits", "dac_min_v", "dac_max_v", "adc_bits", "adc_min_v", "adc_max_v",
@@ -126,6 +127,7 @@ class Scenario:
     record: bool
     rigs: Mapping[str, RigSettings]   # by namespace
     nodes: tuple[NodeLaunch, ...]     # rigs last: they start once their peers are up
+    compose: bool = False             # each axis's nodes in one process (a container)
 
     def with_duration(self, duration_s: float) -> "Scenario":
         """The same scenario cut (or stretched) to ``duration_s`` simulated seconds."""
@@ -245,6 +247,9 @@ def scenario_from_mapping(data: Mapping, name: str = "scenario") -> Scenario:
     record = data.get("record", True)
     if not isinstance(record, bool):
         raise ValueError(f"record: must be true or false, got {record!r}")
+    compose = data.get("compose", False)
+    if not isinstance(compose, bool):
+        raise ValueError(f"compose: must be true or false, got {compose!r}")
     axes = data.get("axes")
     if not isinstance(axes, Mapping) or not axes:
         raise ValueError("axes: a scenario needs at least one axis, e.g. axes: {x: {rig: {}}}")
@@ -278,7 +283,7 @@ def scenario_from_mapping(data: Mapping, name: str = "scenario") -> Scenario:
         rig_nodes.append(NodeLaunch("nanopos_plant", "rig", "rig", namespace, rig_params,
                                     RIG_PARAMETERS))
     return Scenario(name, str(data.get("description", "")), float(duration_s), record, rigs,
-                    tuple(peers_nodes + rig_nodes))
+                    tuple(peers_nodes + rig_nodes), compose)
 
 
 def load_scenario(path_or_name: str | pathlib.Path) -> Scenario:

@@ -6,12 +6,12 @@ import sys
 from typing import Callable
 
 import rclpy
-import rclpy.executors
 from rclpy.executors import ExternalShutdownException
+from rclpy.experimental.events_executor import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 from rclpy._rclpy_pybind11 import RCLError
 
-__all__ = ["run_node", "spin_with_timeout", "stop_requested"]
+__all__ = ["run_node", "spin_with_timeout", "make_executor", "stop_requested"]
 
 SPIN_TIMEOUT_S = 0.1
 _stop = {"requested": False}
@@ -25,10 +25,30 @@ def stop_requested() -> bool:
     return _stop["requested"]
 
 
+def make_executor():
+    """The executor every node spins: rclpy's EventsExecutor, which dispatches callbacks from
+    C++ (the SingleThreadedExecutor rebuilds its wait set in Python on every wait: about twice
+    the CPU per message here, docs/performance.md).
+
+    Constructing it installs its own SIGINT/SIGTERM handlers (asio), which shut the context
+    down, so that ``close()`` could no longer spin (the recorder's drain) and
+    ``spin_with_timeout`` never saw the signal. The Python handlers in force before
+    (``run_node``'s) are put back. Its ``spin()`` and a ``spin_once()`` without a timeout never
+    return to Python; ``spin_once(timeout_sec=...)`` returns after its first callback or its
+    timeout, so the loops see ``stop_requested()`` within it."""
+    signals = (signal.SIGINT, signal.SIGTERM)
+    handlers = {signum: signal.getsignal(signum) for signum in signals}
+    executor = EventsExecutor()
+    for signum, handler in handlers.items():
+        if handler is not None:
+            signal.signal(signum, handler)
+    return executor
+
+
 def spin_with_timeout(node) -> None:
-    """Spin forever in short waits: with rclpy's signal handler off, a wait without a timeout
-    would never return to Python to see Ctrl-C / SIGTERM."""
-    executor = rclpy.executors.SingleThreadedExecutor()
+    """Spin until Ctrl-C / SIGTERM in short waits: with rclpy's signal handler off, a wait
+    without a timeout would never return to Python to see the signal."""
+    executor = make_executor()
     executor.add_node(node)
     while not stop_requested():
         executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)

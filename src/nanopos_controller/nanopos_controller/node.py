@@ -21,6 +21,7 @@ from nanopos_common.qos import DEFAULT, EVENTS, LATCHED
 from nanopos_interfaces.msg import ControllerTuning, ParameterEstimate
 
 from .controller_settings import CONTROLLER_PARAMETERS, controller_settings
+from . import stability
 from .retune import Decision, decide
 
 __all__ = ["Controller", "main"]
@@ -31,10 +32,13 @@ def _seconds(stamp) -> float:
 
 
 class Controller(Node):
-    def __init__(self):
-        super().__init__("controller")
+    def __init__(self, **node_options):
+        """``node_options``: rclpy ``Node`` keyword arguments (a container's node-local ROS
+        arguments, ``nanopos_bringup.container``)."""
+        super().__init__("controller", **node_options)
         values = declare_schema(self, CONTROLLER_PARAMETERS, controller_settings)
         self.retuner = controller_settings(values).configure()
+        stability.warm_up()     # before the rig can see this peer: no compile in a lockstep wait
         self.add_post_set_parameters_callback(self._on_parameters_set)
         self.tuning_pub = self.create_publisher(ControllerTuning, "tuning", LATCHED)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "diagnostics", DEFAULT)
@@ -64,8 +68,10 @@ class Controller(Node):
         tuning.header.frame_id = self.get_namespace()
         self.tuning_pub.publish(tuning)
         self.counts["accepted" if decision.accepted else "refused"] += 1
-        if decision.accepted:
-            self.get_logger().info(f"block {estimate.block}: {decision.reason}")
+        # the tunings are on the topic (and in the recording); a log line costs 0.2-1 ms here
+        # (rclpy finds the caller's file and line with inspect), in the rig's lockstep wait
+        if decision.accepted or decision.reason.startswith("rate limit"):
+            self.get_logger().debug(f"block {estimate.block}: {decision.reason}")
         else:
             self.get_logger().warning(f"block {estimate.block}: refused: {decision.reason}")
         self.last_stamp, self.last_reason = estimate.header.stamp, decision.reason

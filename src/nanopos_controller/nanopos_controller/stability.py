@@ -53,10 +53,11 @@ from nanopos_plant.modal import ModalPlant
 from nanopos_plant.sample_loop import discretise_chain
 
 from . import conditional_pi2, irc, notch, ppf
+from .jit import jit
 from .kernels import get_law
 
 __all__ = ["ControllerModel", "CONTROLLER_MODELS", "DEFAULT_MIN_MODULUS_MARGIN",
-           "StabilityVerdict", "check_closed_loop", "check_plant_loop"]
+           "StabilityVerdict", "check_closed_loop", "check_plant_loop", "warm_up"]
 
 ControllerModel = Callable[[np.ndarray, float],
                            tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
@@ -116,6 +117,9 @@ def _check_settings(sample_time_s: float, min_modulus_margin: float) -> None:
         raise ValueError(f"min_modulus_margin must be in [0, 1], got {min_modulus_margin!r}")
 
 
+_MAX_EIGENVECTOR_CONDITION = 1e8  # above it the modal form loses digits: solve per frequency
+
+
 def _frequency_response(a, b, c, d, theta):
     """``c (e^{j theta} I - a)^{-1} b + d`` for each ``theta`` (``b`` a column)."""
     n = a.shape[0]
@@ -125,6 +129,52 @@ def _frequency_response(a, b, c, d, theta):
     pencil = z[:, None, None] * np.eye(n) - a
     x = np.linalg.solve(pencil, np.broadcast_to(b.astype(complex), (theta.size, n))[..., None])
     return x[..., 0] @ c + d
+
+
+def _response_function(a, b, c, d):
+    """``theta -> c (e^{j theta} I - a)^{-1} b + d`` as a function.
+
+    ``a`` is diagonalised once, ``a = V diag(p) V^{-1}``, and the response is the sum of its
+    modal terms ``r_i / (z - p_i)`` with ``r = (c V) * (V^{-1} b)``: a few operations per
+    frequency instead of an ``n x n`` solve at each of the grid's ~4500 points and at every
+    step of the refinement (2.4x faster ``decide``; over 1755 checks of every scheme, with and
+    without filters, the same verdicts and margins within 1e-11 of the solve's). A nearly
+    defective ``a`` (eigenvector condition above 1e8) keeps the solve."""
+    n = a.shape[0]
+    if n == 0:
+        return lambda theta: np.full(np.shape(theta), complex(d))
+    poles, vectors = np.linalg.eig(a)
+    if not np.linalg.cond(vectors) < _MAX_EIGENVECTOR_CONDITION:
+        return lambda theta: _frequency_response(a, b, c, d, theta)
+    residues = np.ascontiguousarray((c @ vectors) * np.linalg.solve(vectors, b.astype(complex)))
+    poles = np.ascontiguousarray(poles, dtype=complex)
+    offset = complex(d)
+
+    def response(theta):
+        return _modal_sum(np.ascontiguousarray(theta, dtype=float), poles, residues, offset)
+
+    return response
+
+
+@jit
+def _modal_sum(theta, poles, residues, offset):
+    """``sum_i r_i / (e^{j theta} - p_i) + offset`` at each ``theta``: compiled, as numpy's
+    temporaries over the ~4500-point grid cost 0.5 ms per response, the bulk of a decision
+    (docs/performance.md)."""
+    out = np.empty(theta.size, dtype=np.complex128)
+    for k in range(theta.size):
+        z = complex(math.cos(theta[k]), math.sin(theta[k]))
+        total = offset
+        for i in range(poles.size):
+            total += residues[i] / (z - poles[i])
+        out[k] = total
+    return out
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the check's compiled part, so that the first
+    decision does not pay for it."""
+    _modal_sum(np.ones(2), np.zeros(1, dtype=complex), np.ones(1, dtype=complex), 0j)
 
 
 def _frequency_grid(poles: np.ndarray) -> np.ndarray:
@@ -200,10 +250,11 @@ def check_plant_loop(scheme: str, params, plant: ModalPlant, daq: DaqChain, *,
                                 f"predicted closed loop is unstable: spectral radius "
                                 f"{spectral_radius:.6f} >= 1 (pole at {worst_hz:.0f} Hz)")
 
+    plant_response = _response_function(a, chain.b_u, chain.c, 0.0)
+    law_response = _response_function(a_c, b_c[:, 1], c_c, d_c[1])
+
     def return_difference(theta):
-        plant_response = _frequency_response(a, chain.b_u, chain.c, 0.0, theta)
-        law_response = _frequency_response(a_c, b_c[:, 1], c_c, d_c[1], theta)
-        return np.abs(1.0 - law_response * plant_response)
+        return np.abs(1.0 - law_response(theta) * plant_response(theta))
 
     open_poles = np.concatenate([np.linalg.eigvals(a), np.linalg.eigvals(a_c)])
     theta = _frequency_grid(np.concatenate([open_poles, closed_poles]))

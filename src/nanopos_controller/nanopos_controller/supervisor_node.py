@@ -23,8 +23,10 @@ __all__ = ["Supervisor", "main"]
 
 
 class Supervisor(Node):
-    def __init__(self):
-        super().__init__("supervisor")
+    def __init__(self, **node_options):
+        """``node_options``: rclpy ``Node`` keyword arguments (a container's node-local ROS
+        arguments, ``nanopos_bringup.container``)."""
+        super().__init__("supervisor", **node_options)
         values = declare_schema(self, SUPERVISOR_PARAMETERS, supervisor_settings,
                                 read_only=[p.name for p in SUPERVISOR_PARAMETERS])
         settings, self.wait_for_estimate = supervisor_settings(values)

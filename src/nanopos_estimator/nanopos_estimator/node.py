@@ -33,8 +33,10 @@ def _stamp(time_s: float) -> Time:
 
 
 class Estimator(Node):
-    def __init__(self):
-        super().__init__("estimator")
+    def __init__(self, **node_options):
+        """``node_options``: rclpy ``Node`` keyword arguments (a container's node-local ROS
+        arguments, ``nanopos_bringup.container``)."""
+        super().__init__("estimator", **node_options)
         values = declare_schema(self, ESTIMATOR_PARAMETERS, estimator_settings)
         method, settings = estimator_settings(values)
         # compile (or load) the per-sample code before the rig can see this peer

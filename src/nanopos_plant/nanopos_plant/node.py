@@ -22,12 +22,12 @@ import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.duration import Duration
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
 from nanopos_common.diagnostics import diagnostic_array
-from nanopos_common.entry import run_node, stop_requested
+from nanopos_common.entry import make_executor, run_node, stop_requested
 from nanopos_common.params import declare_schema
 from nanopos_common.qos import BLOCKS, DEFAULT, EVENTS, LATCHED
 from nanopos_controller.kernels import get_law
@@ -39,6 +39,7 @@ from .rig_settings import RIG_PARAMETERS, RUNTIME_PARAMETERS, build_loop, rig_se
 __all__ = ["Rig", "main", "ACK_WAIT_S"]
 
 ACK_WAIT_S = 5.0   # at shutdown, how long reliable subscribers may take to acknowledge
+STOP_CHECK_S = 0.1   # the lockstep wait looks for a stop request and its time-out this often
 
 
 def _stamp(time_s: float) -> Time:
@@ -64,8 +65,11 @@ class _Peer:
 
 
 class Rig(Node):
-    def __init__(self):
-        super().__init__("rig")
+    def __init__(self, executor=None, **node_options):
+        """``executor``: the one to spin in the loop (a container's, shared with the nodes
+        composed with the rig; by default its own). ``node_options``: rclpy ``Node`` keyword
+        arguments (a container's node-local ROS arguments)."""
+        super().__init__("rig", **node_options)
         values = declare_schema(self, RIG_PARAMETERS, rig_settings,
                                 read_only=[p.name for p in RIG_PARAMETERS
                                            if p.name not in RUNTIME_PARAMETERS])
@@ -84,11 +88,12 @@ class Rig(Node):
         self.create_subscription(ControllerTuning, "tuning", self._on_tuning, LATCHED)
         self.runtime = {name: values[name] for name in RUNTIME_PARAMETERS}
         self.add_post_set_parameters_callback(self._on_parameters_set)
-        self.executor_ = SingleThreadedExecutor()
+        self.executor_ = make_executor() if executor is None else executor
         self.executor_.add_node(self)
         self.counts = {"blocks_published": 0, "tunings_applied": 0, "tunings_refused": 0,
                        "mode_changes": 0, "deadline_misses": 0, "peer_timeouts": 0}
         self.lockstep_wait_s = 0.0
+        self.answers = None     # (block, Future) while the lockstep wait is on
         self.finished = False
         self.callbacks_run = 0
         self.started_wall_s = 0.0
@@ -111,10 +116,12 @@ class Rig(Node):
         self._answered("estimator", msg.block)
         if msg.converged:
             self.converged_blocks.add(msg.block)
+        self._wake_if_answered()
 
     def _on_mode(self, msg: SupervisorMode):
         self.callbacks_run += 1
         self._answered("supervisor", msg.block)
+        self._wake_if_answered()
         if msg.mode != self.loop.mode:
             try:
                 self.loop.request_mode(msg.mode, msg.identification_std_v)
@@ -126,6 +133,7 @@ class Rig(Node):
     def _on_tuning(self, msg: ControllerTuning):
         self.callbacks_run += 1
         self._answered("controller", msg.block)
+        self._wake_if_answered()
         if not msg.accepted:
             return
         try:
@@ -159,25 +167,48 @@ class Rig(Node):
         return pending
 
     def _wait_for_peers(self, block: int):
+        """Spin until every present peer has answered ``block``: the executor runs callbacks
+        until the answer callbacks complete a future (``_wake_if_answered``), so the whole
+        wait is one call into the executor rather than one per callback (a third less CPU per
+        block than ``spin_once`` in a loop, docs/performance.md); it returns every
+        ``STOP_CHECK_S`` to see a stop request and the time-out. What arrived before the last
+        answer has been handled on the way; when nothing was waited for, the queue is drained
+        instead."""
         timeout_s = self.runtime["lockstep_timeout_s"]
         start = time.perf_counter()
-        while True:
-            # the controller's need depends on the estimate: let both arrive first
-            pending = self._waiting_for(block)
-            if not pending or stop_requested():
-                break
-            if time.perf_counter() - start > timeout_s:
-                for peer in pending:
-                    peer.present = False
-                    peer.timeouts += 1
-                    self.counts["peer_timeouts"] += 1
-                    self.get_logger().warning(
-                        f"lockstep peer {peer.name} silent for {timeout_s:g} s at block {block}; "
-                        "running on without it until it answers again")
-                break
-            self.executor_.spin_once(timeout_sec=0.0005)
+        # the controller's need depends on the estimate: both are checked after each answer
+        pending = self._waiting_for(block)
+        if not pending:
+            self._drain()
+        else:
+            self.answers = (block, Future())
+            while pending and not stop_requested():
+                left_s = timeout_s - (time.perf_counter() - start)
+                if left_s <= 0.0:
+                    self._time_out(pending, block, timeout_s)
+                    break
+                self.executor_.spin_until_future_complete(
+                    self.answers[1], timeout_sec=min(left_s, STOP_CHECK_S))
+                pending = self._waiting_for(block)
+            self.answers = None
         self.lockstep_wait_s += time.perf_counter() - start
         self.converged_blocks.discard(block - 1)
+
+    def _wake_if_answered(self):
+        """Complete the lockstep wait's future once the block waited for is fully answered."""
+        if self.answers is not None:
+            block, future = self.answers
+            if not future.done() and not self._waiting_for(block):
+                future.set_result(block)
+
+    def _time_out(self, pending, block: int, timeout_s: float):
+        for peer in pending:
+            peer.present = False
+            peer.timeouts += 1
+            self.counts["peer_timeouts"] += 1
+            self.get_logger().warning(
+                f"lockstep peer {peer.name} silent for {timeout_s:g} s at block {block}; "
+                "running on without it until it answers again")
 
     def _drain(self, limit: int = 64):
         """Run the callbacks already waiting (answers, tunings, modes), without blocking: also
@@ -213,8 +244,8 @@ class Rig(Node):
         self.truth_pub.publish(msg)
 
     def _publish_block(self, block):
+        """Truth changes, then the block (what the peers answer, so first), /clock, scalars."""
         t_first_s = block.first_sample * self.loop.sample_time_s
-        self.clock_pub.publish(Clock(clock=_stamp(t_first_s)))
         for change in block.plant_changes:
             self._publish_truth(change)
         msg = SensorBlock(block=block.index, first_sample=block.first_sample,
@@ -223,6 +254,7 @@ class Rig(Node):
                           actuator_v=_doubles(block.actuator_v), sensor_v=_doubles(block.sensor_v))
         msg.header.stamp = _stamp(t_first_s)
         self.sensor_pub.publish(msg)
+        self.clock_pub.publish(Clock(clock=msg.header.stamp))
         error = block.sensor_v - block.reference
         scalars = BlockScalars(block=block.index, reference_v=float(block.reference[-1]),
                                actuator_v=float(block.actuator_v[-1]),
@@ -277,7 +309,8 @@ class Rig(Node):
             self._publish_block(block)
             if pacing == "lockstep":
                 self._wait_for_peers(block.index)
-            self._drain()
+            else:
+                self._drain()
             self._publish_diagnostics()
             k += 1
         if stop_requested():

@@ -315,7 +315,9 @@ class SampleLoop:
         first = self.sample_index
         offset = self._inputs(n_samples)
         outputs = np.empty((2, n_samples))
-        window = self._ahead[:, offset:offset + n_samples]
+        # contiguous, as in warm_up: a strided view is another numba signature, compiled (0.4 s)
+        # inside block 0 of the first run after a source change
+        window = np.ascontiguousarray(self._ahead[:, offset:offset + n_samples])
         limits = self._limits()
         changes = []
         start = 0

@@ -1,0 +1,93 @@
+"""Composed runs: each axis's nodes in one ``container`` process. The recording equals the
+in-process pipeline exactly as a run of separate processes does; the composed nodes keep their
+names and parameters on the graph; bad ``--node`` arguments are refused with one line."""
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from nanopos_bringup.bag import BagReader
+from nanopos_bringup.launch import executable_path, launch
+from nanopos_bringup.pipeline import run_pipeline
+from nanopos_bringup.scenario import load_scenario
+
+pytestmark = [pytest.mark.graph, pytest.mark.timeout(240)]
+
+
+def test_composed_payload_up_equals_the_pipeline(tmp_path):
+    scenario = load_scenario("payload_up").with_duration(0.2)
+    summary = launch(scenario, run_dir=tmp_path / "run", domain_id=40 + os.getpid() % 20,
+                     out=None, compose=True)
+    assert summary.ok, summary.format()
+    assert set(summary.exit_codes) == {"/x/container"}     # the recorder composed in it
+    assert set(summary.exit_codes.values()) == {0}
+    axis = summary.axes["/x"]
+    expected = run_pipeline(scenario, "/x")
+    np.testing.assert_array_equal(axis.sensor_v, expected.sensor_v)
+    reader = BagReader(summary.bag_dir)
+    recorded = [(m.block, m.accepted, tuple(m.values))
+                for _, _, _, m in reader.messages(["/x/tuning"])]
+    assert recorded == [(b, d.accepted, tuple(d.values)) for b, d in expected.tunings]
+    assert len(recorded) > 5
+    estimates = [(m.block, m.converged, m.omega_n_rad_s)
+                 for _, _, _, m in reader.messages(["/x/estimate"])]
+    # omega is NaN before the first estimate: compared as arrays, NaN equals NaN
+    np.testing.assert_array_equal(
+        np.array(estimates, dtype=float),
+        np.array([(a.block, a.converged, a.omega_n_rad_s) for a in expected.answers], dtype=float))
+
+
+def _wait_for_text(path: pathlib.Path, text: str, proc, timeout_s: float = 60.0):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if path.exists() and text in path.read_text():
+            return
+        assert proc.poll() is None, proc.communicate()[0]
+        time.sleep(0.2)
+    raise AssertionError(f"{text!r} not in {path} after {timeout_s} s")
+
+
+def test_composed_nodes_keep_their_names_and_parameters(processes, tmp_path):
+    run_dir = tmp_path / "run"
+    launch_proc = processes.nanopos("launch", "default", "--compose", "--duration", "60",
+                                    "--record", str(run_dir))
+    _wait_for_text(run_dir / "logs" / "x.container.log", "progress: block", launch_proc)
+    listed = subprocess.run([sys.executable, "-m", "nanopos_bringup.cli", "node", "list"],
+                            env=processes.env, capture_output=True, text=True, timeout=60)
+    assert {"/x/rig", "/x/estimator", "/x/controller", "/recorder"} <= \
+        set(listed.stdout.split()), listed.stdout + listed.stderr
+    got = subprocess.run([sys.executable, "-m", "nanopos_bringup.cli", "param", "get",
+                          "/x/estimator", "method"],
+                         env=processes.env, capture_output=True, text=True, timeout=60)
+    assert got.returncode == 0 and "algebraic" in got.stdout, got.stdout + got.stderr
+    launch_proc.send_signal(signal.SIGINT)
+    out, _ = launch_proc.communicate(timeout=90)
+    assert launch_proc.returncode == 0, out
+    assert "interrupted" in out
+    published = [line for line in (run_dir / "logs" / "x.container.log").read_text().splitlines()
+                 if "progress: block" in line]
+    assert published, "the composed rig logged no progress"
+    sensor = [m.block for _, _, _, m in BagReader(run_dir / "bag").messages(["/x/sensor"])]
+    assert sensor == list(range(len(sensor))) and len(sensor) > 100
+
+
+@pytest.mark.parametrize("nodes, message", [
+    (["--node", "nanopos_bringup/nanopos", "/nanopos", "r.yaml"],
+     "'nanopos_bringup/nanopos': not composable"),
+    (["--node", "nanopos_plant/rig", "x/rig", "r.yaml"], "must be fully qualified"),
+    (["--node", "nanopos_plant/rig", "/x/rig", "a.yaml",
+      "--node", "nanopos_plant/rig", "/y/rig", "b.yaml"], "at most one rig"),
+    (["--node", "nanopos_estimator/estimator", "/x/estimator", "a.yaml",
+      "--node", "nanopos_estimator/estimator", "/x/estimator", "a.yaml"], "/x/estimator given twice"),
+])
+def test_container_refuses_bad_nodes_with_one_line(processes, nodes, message):
+    proc = processes.start([str(executable_path("nanopos_bringup", "container")), *nodes])
+    out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 2, out
+    errors = [line for line in out.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and message in errors[0], out
