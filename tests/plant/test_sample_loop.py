@@ -163,3 +163,17 @@ def test_filter_above_nyquist_is_refused():
     with pytest.raises(ValueError, match="anti_aliasing_cutoff_hz"):
         SampleLoop(load_plant("seed000_x"), DaqChain(anti_aliasing_cutoff_hz=20e3), TS_S,
                    Constant(0.0))
+
+
+def test_warm_up_compiles_every_signature_the_blocks_use():
+    """After ``warm_up`` no block compiles: neither the usual strided window of the look-ahead
+    nor the contiguous one of a block as long as the whole look-ahead."""
+    from nanopos_plant import sample_loop
+
+    loop = SampleLoop(load_plant("seed000_x"), DaqChain(sensor_noise_std_v=1e-3), TS_S,
+                      Step(0.2), seed=1)
+    loop.warm_up()
+    compiled = len(sample_loop._run_segment.signatures)
+    for size in (30, 300, 1, sample_loop._LOOKAHEAD_SAMPLES + 7):
+        loop.run_block(size)
+    assert len(sample_loop._run_segment.signatures) == compiled

@@ -169,8 +169,8 @@ class Rig(Node):
     def _wait_for_peers(self, block: int):
         """Spin until every present peer has answered ``block``: the executor runs callbacks
         until the answer callbacks complete a future (``_wake_if_answered``), so the whole
-        wait is one call into the executor rather than one per callback (a third less CPU per
-        block than ``spin_once`` in a loop, docs/performance.md); it returns every
+        wait is one call into the executor rather than one ``spin_once`` per callback
+        (docs/performance.md); it returns every
         ``STOP_CHECK_S`` to see a stop request and the time-out. What arrived before the last
         answer has been handled on the way; when nothing was waited for, the queue is drained
         instead."""

@@ -280,10 +280,13 @@ class SampleLoop:
                 self._law, self._params = law, params
 
     def warm_up(self) -> None:
-        """Compile (or load from the cache) the per-sample code without running a sample."""
-        _run_segment(self._packed, self._x.copy(), self._law.law_id, self._params,
-                     self._state.copy(), np.zeros((3, 0)), 0, 0, self._limits(),
-                     np.zeros((2, 0)))
+        """Compile (or load from the cache) the per-sample code without running a sample, for
+        both layouts ``run_block`` passes: a strided window of the look-ahead (the usual case)
+        and a contiguous one (a block that spans the whole look-ahead). Otherwise numba would
+        compile the missing one inside the first block of a run (0.4 s)."""
+        for inputs in (np.zeros((3, 2))[:, :1], np.zeros((3, 1))):
+            _run_segment(self._packed, self._x.copy(), self._law.law_id, self._params,
+                         self._state.copy(), inputs, 0, 0, self._limits(), np.zeros((2, 0)))
 
     def _limits(self) -> np.ndarray:
         return np.array([self.daq.dac.min_v, self.daq.dac.max_v, self.daq.dac.step_v,
@@ -315,9 +318,7 @@ class SampleLoop:
         first = self.sample_index
         offset = self._inputs(n_samples)
         outputs = np.empty((2, n_samples))
-        # contiguous, as in warm_up: a strided view is another numba signature, compiled (0.4 s)
-        # inside block 0 of the first run after a source change
-        window = np.ascontiguousarray(self._ahead[:, offset:offset + n_samples])
+        window = self._ahead[:, offset:offset + n_samples]     # a view: no copy per block
         limits = self._limits()
         changes = []
         start = 0
