@@ -17,6 +17,8 @@ from nanopos_bringup.pipeline import run_pipeline
 from nanopos_bringup.scenario import load_scenario
 
 pytestmark = [pytest.mark.graph, pytest.mark.timeout(240)]
+_MALFORMED = str(pathlib.Path(__file__).resolve())     # not a parameters file
+_X_AXIS = str(pathlib.Path(__file__).resolve().parents[2] / "config" / "x_axis.yaml")
 
 
 def test_composed_payload_up_equals_the_pipeline(tmp_path):
@@ -80,10 +82,15 @@ def test_composed_nodes_keep_their_names_and_parameters(processes, tmp_path):
     (["--node", "nanopos_bringup/nanopos", "/nanopos", "r.yaml"],
      "'nanopos_bringup/nanopos': not composable"),
     (["--node", "nanopos_plant/rig", "x/rig", "r.yaml"], "must be fully qualified"),
-    (["--node", "nanopos_plant/rig", "/x/rig", "a.yaml",
-      "--node", "nanopos_plant/rig", "/y/rig", "b.yaml"], "at most one rig"),
-    (["--node", "nanopos_estimator/estimator", "/x/estimator", "a.yaml",
-      "--node", "nanopos_estimator/estimator", "/x/estimator", "a.yaml"], "/x/estimator given twice"),
+    (["--node", "nanopos_plant/rig", "/x/rig", "/nonexistent/x.rig.yaml"],
+     "no parameters file /nonexistent/x.rig.yaml"),
+    (["--node", "nanopos_estimator/estimator", "/x/estimator", _MALFORMED],
+     "/x/estimator: invalid ROS arguments"),
+    (["--node", "nanopos_plant/rig", "/x/rig", _X_AXIS,
+      "--node", "nanopos_plant/rig", "/y/rig", _X_AXIS], "at most one rig"),
+    (["--node", "nanopos_estimator/estimator", "/x/estimator", _X_AXIS,
+      "--node", "nanopos_estimator/estimator", "/x/estimator", _X_AXIS],
+     "/x/estimator given twice"),
 ])
 def test_container_refuses_bad_nodes_with_one_line(processes, nodes, message):
     proc = processes.start([str(executable_path("nanopos_bringup", "container")), *nodes])

@@ -22,7 +22,10 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
+
+from rclpy._rclpy_pybind11 import RCLError
 
 from nanopos_common.entry import SPIN_TIMEOUT_S, make_executor, run_node, stop_requested
 
@@ -48,9 +51,11 @@ class NodeSpec:
         if executable not in COMPOSABLE:
             raise ValueError(f"--node {executable!r}: not composable; one of "
                              + ", ".join(sorted(COMPOSABLE)))
-        if not fqn.startswith("/") or fqn.endswith("/") or fqn.count("/") < 1:
+        if not fqn.startswith("/") or fqn.endswith("/"):
             raise ValueError(f"--node {executable} {fqn!r}: the name must be fully qualified, "
                              "e.g. /x/rig")
+        if not os.path.isfile(params_file):
+            raise ValueError(f"--node {executable} {fqn}: no parameters file {params_file}")
         self.executable, self.params_file = executable, params_file
         self.namespace, self.name = fqn.rsplit("/", 1)
         self.namespace = self.namespace or "/"
@@ -64,9 +69,14 @@ class NodeSpec:
     def build(self, executor):
         module_name, class_name = COMPOSABLE[self.executable].split(":")
         node_class = getattr(importlib.import_module(module_name), class_name)
-        if self.executable in _TAKE_EXECUTOR:
-            return node_class(executor=executor, **self.node_options())
-        node = node_class(**self.node_options())
+        try:
+            if self.executable in _TAKE_EXECUTOR:
+                return node_class(executor=executor, **self.node_options())
+            node = node_class(**self.node_options())
+        except RCLError as err:    # a malformed parameters file
+            raise ValueError(f"--node {self.executable} {self.namespace.rstrip('/')}/"
+                             f"{self.name}: invalid ROS arguments: "
+                             f"{str(err).split(', at ')[0]}") from None
         executor.add_node(node)
         return node
 
