@@ -170,10 +170,9 @@ class Rig(Node):
         """Spin until every present peer has answered ``block``: the executor runs callbacks
         until the answer callbacks complete a future (``_wake_if_answered``), so the whole
         wait is one call into the executor rather than one ``spin_once`` per callback
-        (docs/performance.md); it returns every
-        ``STOP_CHECK_S`` to see a stop request and the time-out. What arrived before the last
-        answer has been handled on the way; when nothing was waited for, the queue is drained
-        instead."""
+        (docs/performance.md); it returns every ``STOP_CHECK_S`` to see a stop request and
+        the time-out. What arrived before the last answer has been handled on the way; when
+        nothing was waited for, the queue is drained instead."""
         timeout_s = self.runtime["lockstep_timeout_s"]
         start = time.perf_counter()
         # the controller's need depends on the estimate: both are checked after each answer
