@@ -30,7 +30,7 @@ part between the rig's first block and its last (the window the rig's own wall c
 placed by the time stamp of its "rig finished" log line), "total" includes start-up (imports,
 numba cache loads, discovery) and shutdown. Peak memory is ``VmHWM`` of each process. With two
 axes, "per block" counts the blocks of both. Composed, a process is a container (``x.container``:
-the axis's rig, estimator, controller and, on the first axis, the recorder).
+the axis's rig, estimator, controller and, with one axis, the recorder).
 
 No scenario in config/scenarios has a supervisor, so it is left out unless ``--supervisor``
 adds one (with ``wait_for_estimate``, as the launcher sets it). Benchmarks are not tests:
@@ -311,8 +311,9 @@ def run_graph(mapping: dict, *, label: str, domain_id: int | None = None, keep: 
     start = min(a.finished_epoch - a.wall_s for a in axes.values())
     end = max(a.finished_epoch for a in axes.values())
     bag_bytes = sum(p.stat().st_size for p in bag.glob("*.mcap")) if bag.exists() else 0
-    recorder_log = (f"{next(iter(scenario.rigs)).strip('/')}.container.log" if scenario.compose
-                    else "recorder.log")
+    from nanopos_bringup.launch import recorder_is_composed
+    recorder_log = (f"{next(iter(scenario.rigs)).strip('/')}.container.log"
+                    if scenario.compose and recorder_is_composed(scenario) else "recorder.log")
     closed = [epoch for _level, epoch, _name, text in _log_lines(folder / "logs" / recorder_log)
               if text.startswith("recording closed")]
     result = GraphRun(label, folder, domain_id, load_before, load(), axes, nodes, summary,
@@ -513,8 +514,8 @@ def main():
                         help="run every case with the current code and with overlay DIR "
                              "alternately and print both with their ratio")
     parser.add_argument("--compose", action="store_true",
-                        help="each axis's nodes in one container process (the recorder in the "
-                             "first axis's)")
+                        help="each axis's nodes in one container process (with one axis, the "
+                             "recorder too)")
     parser.add_argument("--ab-compose", action="store_true",
                         help="run every case as a process per node and composed, alternately, "
                              "and print both with their ratio")

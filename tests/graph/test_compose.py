@@ -10,11 +10,13 @@ import time
 
 import numpy as np
 import pytest
+import yaml
 
 from nanopos_bringup.bag import BagReader
 from nanopos_bringup.launch import executable_path, launch
 from nanopos_bringup.pipeline import run_pipeline
-from nanopos_bringup.scenario import load_scenario
+from nanopos_bringup.scenario import load_scenario, scenario_from_mapping
+from nanopos_plant.presets import config_dir
 
 pytestmark = [pytest.mark.graph, pytest.mark.timeout(240)]
 _MALFORMED = str(pathlib.Path(__file__).resolve())     # not a parameters file
@@ -42,6 +44,33 @@ def test_composed_payload_up_equals_the_pipeline(tmp_path):
     np.testing.assert_array_equal(
         np.array(estimates, dtype=float),
         np.array([(a.block, a.converged, a.omega_n_rad_s) for a in expected.answers], dtype=float))
+
+
+def test_composed_two_axes_record_both_to_the_end(tmp_path):
+    """Two axes composed: a container per axis and the recorder as its own process, which
+    outlives both, so each axis's last block and its rig's final counts are recorded. The Y
+    axis runs in blocks of 3 samples, so that it finishes well after the X axis."""
+    data = yaml.safe_load((config_dir() / "scenarios" / "two_axes.yaml").read_text())
+    data["axes"]["y"]["rig"]["block_size"] = 3
+    data["duration_s"] = 0.1
+    scenario = scenario_from_mapping(data, "two_axes_uneven")
+    assert set(scenario.rigs) == {"/x", "/y"}
+    summary = launch(scenario, run_dir=tmp_path / "run", domain_id=40 + os.getpid() % 20 + 1,
+                     out=None, compose=True)
+    assert summary.ok, summary.format()
+    assert set(summary.exit_codes) == {"recorder", "/x/container", "/y/container"}
+    assert set(summary.exit_codes.values()) == {0}
+    reader = BagReader(summary.bag_dir)
+    for namespace in ("/x", "/y"):
+        blocks = [m.block for _, _, _, m in reader.messages([f"{namespace}/sensor"])]
+        expected = 100 if namespace == "/x" else 1000
+        assert blocks == list(range(expected)), namespace
+        finals = [status for _, _, _, m in reader.messages([f"{namespace}/diagnostics"])
+                  for status in m.status if status.name.endswith("/rig")
+                  and status.message == "finished"]
+        assert len(finals) == 1, namespace
+        counts = {kv.key: kv.value for kv in finals[0].values}
+        assert counts["blocks_published"] == str(expected), (namespace, counts)
 
 
 def _wait_for_text(path: pathlib.Path, text: str, proc, timeout_s: float = 60.0):

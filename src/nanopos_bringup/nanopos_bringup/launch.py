@@ -2,7 +2,8 @@
 
 With ``compose`` (the scenario's key, or the argument) each axis's nodes run in one process
 instead, a ``container`` (``nanopos_bringup.container``), as composable nodes in a ROS 2
-component container; the recorder joins the first axis's container.
+component container; with one axis the recorder joins its container, with more it stays a
+process of its own (it must outlive every axis's container).
 
 ``launch(scenario)`` writes each node's parameters to a ROS parameters file, starts the
 recorder and the peers, then the rigs (which wait for their subscribers), waits for the rigs
@@ -35,7 +36,7 @@ from .scenario import NodeLaunch, Scenario, load_scenario
 from .summary import RunSummary, summarize
 
 __all__ = ["launch", "executable_path", "node_environment", "node_command", "container_commands",
-           "Process"]
+           "recorder_is_composed", "Process"]
 
 STOP_GRACE_S = 10.0
 _PR_SET_PDEATHSIG = 1
@@ -104,15 +105,25 @@ def node_command(node: NodeLaunch, params_dir: pathlib.Path) -> list[str]:
             "--params-file", str(params)]
 
 
+def recorder_is_composed(scenario: Scenario) -> bool:
+    """Whether a composed run's recorder joins the axis's container: with one axis only. A
+    container ends with its rig, and with several axes the recorder must outlive all of them
+    (it would lose the other axes' last messages), so it stays a process of its own."""
+    return scenario.record and len(scenario.rigs) == 1
+
+
 def container_commands(scenario: Scenario, params_dir: pathlib.Path,
                        recorder_params: pathlib.Path | None = None) -> dict[str, list[str]]:
     """One ``container`` command per axis, by label ``<namespace>/container``: the axis's
-    peers and its rig, each with its parameters file written to ``params_dir``; the recorder
-    (given its parameters file) joins the first axis's."""
+    peers and its rig, each with its parameters file written to ``params_dir``; the recorder,
+    when given its parameters file, joins the container (one axis only:
+    ``recorder_is_composed``)."""
     by_axis: dict[str, list] = {}
     if recorder_params is not None:
-        first_axis = scenario.nodes[0].namespace
-        by_axis[first_axis] = [("nanopos_bringup/recorder", "/recorder", recorder_params)]
+        if len(scenario.rigs) != 1:
+            raise ValueError("the recorder is composed only with a single axis")
+        by_axis[scenario.nodes[0].namespace] = [
+            ("nanopos_bringup/recorder", "/recorder", recorder_params)]
     for node in scenario.nodes:
         fqn = f"{node.namespace.rstrip('/')}/{node.name}"
         by_axis.setdefault(node.namespace, []).append(
@@ -202,15 +213,17 @@ def launch(scenario: Scenario | str | os.PathLike, *, duration_s: float | None =
             recorder_params.write_text(yaml.safe_dump({"/recorder": {"ros__parameters": {
                 "output_dir": str(bag_dir), "topics": list(topics),
                 "types": list(topics.values())}}}))
-        if scenario.compose if compose is None else compose:
+        composed = scenario.compose if compose is None else compose
+        if recorder_params is not None and not (composed and recorder_is_composed(scenario)):
+            processes.append(_start("recorder", [
+                str(executable_path("nanopos_bringup", "recorder")), "--ros-args",
+                "--params-file", str(recorder_params)], logs, node_env))
+            recorder_params = None
+        if composed:
             for label, command in container_commands(scenario, params_dir,
                                                      recorder_params).items():
                 processes.append(_start(label, command, logs, node_env))
         else:
-            if recorder_params is not None:
-                processes.append(_start("recorder", [
-                    str(executable_path("nanopos_bringup", "recorder")), "--ros-args",
-                    "--params-file", str(recorder_params)], logs, node_env))
             for node in scenario.nodes:
                 processes.append(_start(f"{node.namespace}/{node.name}",
                                         node_command(node, params_dir), logs, node_env))
