@@ -5,6 +5,7 @@ import pytest
 import yaml
 
 from nanopos_bringup.scenario import load_scenario, scenario_from_mapping
+from nanopos_plant.presets import config_dir
 
 SCENARIOS = sorted((pathlib.Path(__file__).resolve().parents[2] / "config" /
                     "scenarios").glob("*.yaml"))
@@ -82,3 +83,16 @@ def test_two_axes_get_their_own_namespaces_and_seeds():
     assert set(scenario.rigs) == {"/x", "/y"}
     seeds = [n.parameters["seed"] for n in scenario.nodes]
     assert len(set(seeds)) == 2
+
+
+def test_without_recording_waits_for_one_sensor_reader_fewer():
+    """As if the file said ``record: false``: no recorder, so the rig does not wait for one."""
+    for name in ("default", "two_axes"):
+        scenario = load_scenario(name)
+        data = yaml.safe_load((config_dir() / "scenarios" / f"{name}.yaml").read_text())
+        data["record"] = False
+        expected = scenario_from_mapping(data, name)
+        stripped = scenario.without_recording()
+        assert not stripped.record
+        assert [n.parameters for n in stripped.nodes] == [n.parameters for n in expected.nodes]
+        assert stripped.rigs == expected.rigs

@@ -36,15 +36,13 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_launch(args) -> int:
-    import dataclasses
-
     from .launch import launch
     from .scenario import load_scenario
 
     signal.signal(signal.SIGTERM, _interrupt)   # stop cleanly, as on Ctrl-C
     scenario = load_scenario(args.scenario)
     if args.no_record:
-        scenario = dataclasses.replace(scenario, record=False)
+        scenario = scenario.without_recording()
     summary = launch(scenario, duration_s=args.duration, run_dir=args.record,
                      domain_id=args.domain_id, compose=args.compose or None)
     print(summary.format())

@@ -141,6 +141,20 @@ class Scenario:
                 for ns, r in self.rigs.items()}
         return dataclasses.replace(self, duration_s=float(duration_s), nodes=nodes, rigs=rigs)
 
+    def without_recording(self) -> "Scenario":
+        """The same scenario without the recorder: each rig then waits for one sensor
+        subscriber fewer before its first block (else it would wait its whole start-up
+        time-out for a recorder that never comes)."""
+        if not self.record:
+            return self
+        nodes = tuple(dataclasses.replace(n, parameters={
+            **n.parameters, "wait_for_subscribers": n.parameters["wait_for_subscribers"] - 1})
+            if n.executable == "rig" else n for n in self.nodes)
+        rigs = {ns: rig_settings({**r.values,
+                                  "wait_for_subscribers": r.values["wait_for_subscribers"] - 1})
+                for ns, r in self.rigs.items()}
+        return dataclasses.replace(self, record=False, nodes=nodes, rigs=rigs)
+
     def record_topics(self) -> dict[str, str]:
         """Every topic of the graph with its type, fully qualified."""
         topics = {"/clock": "rosgraph_msgs/msg/Clock"}
