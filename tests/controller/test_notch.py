@@ -11,21 +11,15 @@ from nanopos_controller import kernels, notch
 from nanopos_controller.retune import EstimateBounds, RULES, RigContext, decide
 from nanopos_controller.stability import check_plant_loop
 from nanopos_plant.daq import DaqChain
-from nanopos_plant.modal import ModalPlant
-from nanopos_plant.reference import Sine, Step, Triangle
+from nanopos_plant.reference import Step, Triangle
 from nanopos_plant.sample_loop import SampleLoop
+from seed001_loop import (SAMPLE_TIME_S, W40, W56, check_kernel_is_its_linear_model, naive_law,
+                          stage, steady_amplitude, swap_jump)
 
-SAMPLE_TIME_S = 1e-4  # seed 001, Sec. 5
-W56, W40 = 2 * math.pi * 56.0, 2 * math.pi * 40.0
 ANF = notch.SEED001_ANF_DESIGN
 NF = notch.SEED001_NF_DESIGN
 RIG = RigContext(sample_time_s=SAMPLE_TIME_S)
 BOUNDS = EstimateBounds(min_frequency_hz=10.0)
-
-
-def _stage(omega_rad_s):
-    """Seed 001, eq. 1: unit gain, zeta 0.01."""
-    return ModalPlant.from_arrays([omega_rad_s], [0.01], [omega_rad_s])
 
 
 def _params(design, centre_hz=56.0, **kwargs):
@@ -43,15 +37,7 @@ def _best_shift_error(sensor_v, reference_v, max_shift):
 def test_kernel_is_its_linear_model(scheme):
     params = notch.notch_params(56.0, k_p=0.8, k_i=200.0, notch_zeta=0.7, notch_depth=0.05,
                                 sample_time_s=SAMPLE_TIME_S, u_min_v=-1e6, u_max_v=1e6)
-    a, b, c, d = notch.linear_model(params, SAMPLE_TIME_S)
-    rng = np.random.default_rng(3)
-    state = np.zeros(notch.STATE_SIZE)
-    x = np.zeros(notch.STATE_SIZE)
-    for r, y in rng.standard_normal((2000, 2)):
-        u = kernels.control_step(kernels.LAWS[scheme].law_id, params, state, r, y)
-        assert u == pytest.approx(c @ x + d @ [r, y], rel=1e-9, abs=1e-9)
-        x = a @ x + b @ [r, y]
-        np.testing.assert_allclose(state, x, rtol=1e-9, atol=1e-9)
+    check_kernel_is_its_linear_model(scheme, params, notch.linear_model, notch.STATE_SIZE, 3)
 
 
 def test_both_laws_run_the_same_kernel():
@@ -122,23 +108,16 @@ def test_default_params_hold_the_output_at_zero():
 
 
 @pytest.mark.parametrize("scheme, design, bound_v", [("anf", ANF, 0.04), ("notch", NF, 0.2)])
-def test_rig_tracks_a_triangle_on_the_seed001_stage(scheme, design, bound_v):
+def test_rig_tracks_a_triangle_on_the_seed001stage(scheme, design, bound_v):
     """1 Hz, 2 V peak to peak: within 2 % (ANF) and 10 % (the fixed notch's low-gain PI; the
     paper's NF: 5.8 %) of the range once the delay is removed."""
-    loop = SampleLoop(_stage(W56), DaqChain(), SAMPLE_TIME_S, Triangle(1.0, 1.0), scheme=scheme,
+    loop = SampleLoop(stage(W56), DaqChain(), SAMPLE_TIME_S, Triangle(1.0, 1.0), scheme=scheme,
                       tuning=_params(design))
     block = loop.run_block(30000)  # 3 s
     late = slice(10000, None)
     error = _best_shift_error(block.sensor_v[late], block.reference[late], 400)
     print(f"{scheme}: largest error after the best delay {error:.4f} V of 2 V")
     assert error < bound_v
-
-
-def _steady_amplitude(params, frequency_hz):
-    loop = SampleLoop(_stage(W56), DaqChain(), SAMPLE_TIME_S, Sine(0.1, frequency_hz),
-                      scheme="notch", tuning=params)
-    sensor = loop.run_block(40000).sensor_v  # 4 s: the lightly damped mode settles
-    return 0.5 * np.ptp(sensor[-10000:])
 
 
 def test_the_notch_at_the_resonance_damps_it():
@@ -148,27 +127,16 @@ def test_the_notch_at_the_resonance_damps_it():
     with_notch = notch.notch_params(56.0, notch_depth=0.0, **gains)
     without = notch.notch_params(56.0, notch_depth=1.0, **gains)
     for frequency_hz in (53.0, 56.0, 59.0):
-        peaked = _steady_amplitude(without, frequency_hz) / 0.1
-        notched = _steady_amplitude(with_notch, frequency_hz) / 0.1
+        peaked = steady_amplitude("notch", without, frequency_hz) / 0.1
+        notched = steady_amplitude("notch", with_notch, frequency_hz) / 0.1
         print(f"{frequency_hz} Hz: |y/r| {peaked:.3f} without the notch, {notched:.3f} with it")
         assert notched < 0.3 * peaked
-    assert _steady_amplitude(without, 56.0) / 0.1 > 1.0  # the resonance shows through the PI
-
-
-def _swap_jump(old, new, law=None, monkeypatch=None):
-    """|du| at a mid-run swap on a 5 Hz triangle and the typical per-sample change before it."""
-    if law is not None:
-        monkeypatch.setitem(kernels.LAWS, "anf", law)
-    loop = SampleLoop(_stage(W56), DaqChain(), SAMPLE_TIME_S, Triangle(1.0, 5.0), scheme="anf",
-                      tuning=old)
-    before = np.concatenate([loop.run_block(100).actuator_v for _ in range(53)])
-    loop.request_tuning("anf", new)
-    after = loop.run_block(100).actuator_v
-    return abs(after[0] - before[-1]), np.median(np.abs(np.diff(before[-300:])))
+    # the resonance shows through the PI
+    assert steady_amplitude("notch", without, 56.0) / 0.1 > 1.0
 
 
 def test_moving_the_centre_is_bumpless():
-    jump, typical = _swap_jump(_params(ANF, 56.0), _params(ANF, 40.0))
+    jump, typical = swap_jump("anf", _params(ANF, 56.0), _params(ANF, 40.0))
     print(f"centre 56 -> 40 Hz: jump {jump:.2e} V, typical per-sample change {typical:.2e} V")
     assert jump < 2.0 * typical
 
@@ -176,11 +144,10 @@ def test_moving_the_centre_is_bumpless():
 def test_retuning_centre_and_gains_is_bumpless(monkeypatch):
     old = _params(ANF, 56.0)
     new = _params(dataclasses.replace(ANF, k_p=0.5 * ANF.k_p + 0.1, k_i=0.6 * ANF.k_i), 50.0)
-    jump, typical = _swap_jump(old, new)
+    jump, typical = swap_jump("anf", old, new)
     print(f"centre and gains: jump {jump:.2e} V, typical {typical:.2e} V")
     assert jump < 2.0 * typical
-    naive = dataclasses.replace(kernels.LAWS["anf"], bumpless=lambda o, n, state: state)
-    naive_jump, _ = _swap_jump(old, new, naive, monkeypatch)
+    naive_jump, _ = swap_jump("anf", old, new, naive_law("anf"), monkeypatch)
     print(f"with the integral kept as it was: jump {naive_jump:.2e} V")
     assert naive_jump > 5.0 * typical
 
@@ -212,7 +179,7 @@ def test_anti_windup_holds_the_integral_and_leaves_saturation_soon():
 
 
 def test_anti_windup_in_the_rig():
-    loop = SampleLoop(_stage(W56), DaqChain(), SAMPLE_TIME_S, Step(0.6), scheme="anf",
+    loop = SampleLoop(stage(W56), DaqChain(), SAMPLE_TIME_S, Step(0.6), scheme="anf",
                       tuning=_params(ANF, u_min_v=-0.3, u_max_v=0.3))
     loop.run_block(5000)
     held = loop.controller_state[0]
@@ -261,8 +228,8 @@ def test_the_check_sees_why_the_notch_must_follow_the_resonance():
     """The ANF design with its notch left at 56 Hz is unstable once f1 is 40 Hz; the fixed
     notch's low-gain design is not (what it was chosen for)."""
     chain = dict(sample_time_s=SAMPLE_TIME_S)
-    stale = check_plant_loop("anf", _params(ANF, 56.0), _stage(W40), DaqChain(), **chain)
-    moved = check_plant_loop("anf", _params(ANF, 40.0), _stage(W40), DaqChain(), **chain)
-    fixed = check_plant_loop("notch", _params(NF, 56.0), _stage(W40), DaqChain(), **chain)
+    stale = check_plant_loop("anf", _params(ANF, 56.0), stage(W40), DaqChain(), **chain)
+    moved = check_plant_loop("anf", _params(ANF, 40.0), stage(W40), DaqChain(), **chain)
+    fixed = check_plant_loop("notch", _params(NF, 56.0), stage(W40), DaqChain(), **chain)
     assert not stale.stable and "unstable" in stale.reason
     assert moved.stable and fixed.stable

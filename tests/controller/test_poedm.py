@@ -13,6 +13,11 @@ W = 2 * math.pi * 40.0
 R = np.full(10, 0.5)
 
 
+def _error_band(**settings) -> Poedm:
+    """A supervisor watching the closed loop with eq. 11's error band."""
+    return Poedm(PoedmSettings(closed_loop_observer="error_band", **settings))
+
+
 def _run_closed(poedm, error_v, blocks, t0=0.0):
     decisions = []
     for k in range(blocks):
@@ -22,14 +27,13 @@ def _run_closed(poedm, error_v, blocks, t0=0.0):
 
 
 def test_stays_closed_while_tracking_within_the_band():
-    poedm = Poedm(PoedmSettings(closed_loop_observer="error_band", min_closed_loop_s=0.01))
+    poedm = _error_band(min_closed_loop_s=0.01)
     decisions = _run_closed(poedm, 0.01, 200)       # 2 % error < a - 1 = 5 %
     assert all(d.mode == CLOSED_LOOP for d in decisions)
 
 
 def test_leaves_closed_loop_when_the_error_leaves_the_band_after_t_c0():
-    poedm = Poedm(PoedmSettings(closed_loop_observer="error_band", min_closed_loop_s=0.05,
-                                identification_std_v=0.3))
+    poedm = _error_band(min_closed_loop_s=0.05, identification_std_v=0.3)
     decisions = _run_closed(poedm, 0.1, 100)        # 20 % error
     switch = next(k for k, d in enumerate(decisions) if d.mode == OPEN_LOOP_IDENTIFICATION)
     assert switch == 49                              # at t_c0 = 50 ms, not before
@@ -49,8 +53,8 @@ def test_error_growth_ignores_a_steady_lag_and_catches_ringing():
 
 
 def test_identification_completes_on_agreeing_estimates_after_t_o0():
-    poedm = Poedm(PoedmSettings(closed_loop_observer="error_band", min_closed_loop_s=0.0, min_identification_s=0.05,
-                                min_estimates=3, estimate_tolerance=0.02))
+    poedm = _error_band(min_closed_loop_s=0.0, min_identification_s=0.05, min_estimates=3,
+                        estimate_tolerance=0.02)
     _run_closed(poedm, 0.1, 1)
     assert poedm.mode == OPEN_LOOP_IDENTIFICATION
     t = 1e-3
@@ -64,8 +68,7 @@ def test_identification_completes_on_agreeing_estimates_after_t_o0():
 
 
 def test_vff_forgetting_factor_completes_identification():
-    poedm = Poedm(PoedmSettings(closed_loop_observer="error_band", min_closed_loop_s=0.0, min_identification_s=0.0,
-                                lambda_min=0.98))
+    poedm = _error_band(min_closed_loop_s=0.0, min_identification_s=0.0, lambda_min=0.98)
     _run_closed(poedm, 0.1, 1)
     poedm.observe_estimate(False, math.nan, forgetting_factor=0.985, has_forgetting=True)
     assert poedm.decide(0.01).mode == OPEN_LOOP_IDENTIFICATION    # 0.985 < (1 + 0.98)/2

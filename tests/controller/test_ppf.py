@@ -11,20 +11,14 @@ from nanopos_controller import kernels, ppf
 from nanopos_controller.retune import EstimateBounds, RigContext, decide
 from nanopos_controller.stability import check_plant_loop
 from nanopos_plant.daq import DaqChain
-from nanopos_plant.modal import ModalPlant
-from nanopos_plant.reference import Sine, Triangle
+from nanopos_plant.reference import Triangle
 from nanopos_plant.sample_loop import SampleLoop
+from seed001_loop import (SAMPLE_TIME_S, W40, W56, check_kernel_is_its_linear_model, naive_law,
+                          stage, steady_amplitude, swap_jump)
 
-SAMPLE_TIME_S = 1e-4  # seed 001, Sec. 5
-W56, W40 = 2 * math.pi * 56.0, 2 * math.pi * 40.0
 DESIGN = ppf.SEED001_DESIGN
 RIG = RigContext(sample_time_s=SAMPLE_TIME_S)
 BOUNDS = EstimateBounds(min_frequency_hz=10.0)
-
-
-def _stage(omega_rad_s, gain=1.0):
-    """Seed 001, eq. 1 (zeta 0.01), with static gain ``gain``."""
-    return ModalPlant.from_arrays([omega_rad_s], [0.01], [math.sqrt(gain) * omega_rad_s])
 
 
 def _params(design=DESIGN, omega_rad_s=W56, **kwargs):
@@ -34,15 +28,7 @@ def _params(design=DESIGN, omega_rad_s=W56, **kwargs):
 def test_kernel_is_its_linear_model():
     params = ppf.ppf_params(56.0, ppf_zeta=0.6, ppf_gain=0.7, k_p=0.3, k_i=80.0,
                             sample_time_s=SAMPLE_TIME_S, u_min_v=-1e6, u_max_v=1e6)
-    a, b, c, d = ppf.linear_model(params, SAMPLE_TIME_S)
-    rng = np.random.default_rng(4)
-    state = np.zeros(ppf.STATE_SIZE)
-    x = np.zeros(ppf.STATE_SIZE)
-    for r, y in rng.standard_normal((2000, 2)):
-        u = kernels.control_step(kernels.LAWS["ppf"].law_id, params, state, r, y)
-        assert u == pytest.approx(c @ x + d @ [r, y], rel=1e-9, abs=1e-9)
-        x = a @ x + b @ [r, y]
-        np.testing.assert_allclose(state, x, rtol=1e-9, atol=1e-9)
+    check_kernel_is_its_linear_model("ppf", params, ppf.linear_model, ppf.STATE_SIZE, 4)
 
 
 def test_discrete_filter_is_the_continuous_one_at_dc_and_at_its_frequency():
@@ -65,7 +51,7 @@ def test_the_inner_loop_is_stable_below_the_inverse_static_gain(gain):
     for ratio, stable in ((0.97, True), (1.03, False)):
         params = ppf.ppf_params(40.0, ppf_zeta=0.5, ppf_gain=ratio / gain, k_p=0.0, k_i=0.0,
                                 sample_time_s=SAMPLE_TIME_S)
-        verdict = check_plant_loop("ppf", params, _stage(W56, gain), DaqChain(),
+        verdict = check_plant_loop("ppf", params, stage(W56, gain), DaqChain(),
                                    sample_time_s=SAMPLE_TIME_S, min_modulus_margin=0.0)
         assert verdict.stable is stable, verdict.reason
 
@@ -104,8 +90,8 @@ def test_design_rule_scales_gamma_with_the_inverse_static_gain():
     assert values["ppf_omega_rad_s"] == pytest.approx(DESIGN.frequency_ratio * W40)
 
 
-def test_rig_tracks_a_triangle_on_the_seed001_stage():
-    loop = SampleLoop(_stage(W56), DaqChain(), SAMPLE_TIME_S, Triangle(1.0, 1.0), scheme="ppf",
+def test_rig_tracks_a_triangle_on_the_seed001stage():
+    loop = SampleLoop(stage(W56), DaqChain(), SAMPLE_TIME_S, Triangle(1.0, 1.0), scheme="ppf",
                       tuning=_params())
     block = loop.run_block(30000)  # 3 s
     late = slice(10000, None)
@@ -116,13 +102,6 @@ def test_rig_tracks_a_triangle_on_the_seed001_stage():
     assert error < 0.04  # 2 % of the range (the paper's PPF: 5.5 % at 1 Hz)
 
 
-def _steady_amplitude(params, frequency_hz):
-    loop = SampleLoop(_stage(W56), DaqChain(), SAMPLE_TIME_S, Sine(0.1, frequency_hz),
-                      scheme="ppf", tuning=params)
-    sensor = loop.run_block(40000).sensor_v  # 4 s: the lightly damped mode settles
-    return 0.5 * np.ptp(sensor[-10000:])
-
-
 def test_ppf_damps_the_resonance():
     """The same slow PI with and without the positive position feedback: the closed loop's
     response near f1 peaks without it and is flattened with it."""
@@ -130,23 +109,11 @@ def test_ppf_damps_the_resonance():
     damped = ppf.ppf_params(56.0, ppf_zeta=DESIGN.ppf_zeta, ppf_gain=DESIGN.gain_ratio, **gains)
     undamped = ppf.ppf_params(56.0, ppf_zeta=DESIGN.ppf_zeta, ppf_gain=0.0, **gains)
     for frequency_hz in (53.0, 56.0, 59.0):
-        peaked = _steady_amplitude(undamped, frequency_hz) / 0.1
-        flat = _steady_amplitude(damped, frequency_hz) / 0.1
+        peaked = steady_amplitude("ppf", undamped, frequency_hz) / 0.1
+        flat = steady_amplitude("ppf", damped, frequency_hz) / 0.1
         print(f"{frequency_hz} Hz: |y/r| {peaked:.3f} without PPF, {flat:.3f} with it")
         assert flat < 0.3 * peaked
-    assert _steady_amplitude(undamped, 56.0) / 0.1 > 1.0
-
-
-def _swap_jump(old, new, law=None, monkeypatch=None):
-    """|du| at a mid-run swap on a 5 Hz triangle and the typical per-sample change before it."""
-    if law is not None:
-        monkeypatch.setitem(kernels.LAWS, "ppf", law)
-    loop = SampleLoop(_stage(W56), DaqChain(), SAMPLE_TIME_S, Triangle(1.0, 5.0), scheme="ppf",
-                      tuning=old)
-    before = np.concatenate([loop.run_block(100).actuator_v for _ in range(53)])
-    loop.request_tuning("ppf", new)
-    after = loop.run_block(100).actuator_v
-    return abs(after[0] - before[-1]), np.median(np.abs(np.diff(before[-300:])))
+    assert steady_amplitude("ppf", undamped, 56.0) / 0.1 > 1.0
 
 
 def test_rig_retuning_is_bumpless(monkeypatch):
@@ -154,11 +121,10 @@ def test_rig_retuning_is_bumpless(monkeypatch):
     retuned = dataclasses.replace(DESIGN, k_p=0.5 * DESIGN.k_p + 0.1, k_i=1.5 * DESIGN.k_i,
                                   gain_ratio=0.5 * DESIGN.gain_ratio)
     new = _params(retuned, W40)
-    jump, typical = _swap_jump(old, new)
+    jump, typical = swap_jump("ppf", old, new)
     print(f"jump {jump:.2e} V, typical per-sample change {typical:.2e} V")
     assert jump < 2.0 * typical
-    naive = dataclasses.replace(kernels.LAWS["ppf"], bumpless=lambda o, n, state: state)
-    naive_jump, _ = _swap_jump(old, new, naive, monkeypatch)
+    naive_jump, _ = swap_jump("ppf", old, new, naive_law("ppf"), monkeypatch)
     print(f"with the integral kept as it was: jump {naive_jump:.2e} V")
     assert naive_jump > 5.0 * typical
 
@@ -176,7 +142,7 @@ def test_anti_windup_holds_the_integral_and_leaves_saturation_soon():
 
 
 def test_the_fixed_ppf_survives_the_change_to_40_hz():
-    verdict = check_plant_loop("ppf", _params(), _stage(W40), DaqChain(),
+    verdict = check_plant_loop("ppf", _params(), stage(W40), DaqChain(),
                                sample_time_s=SAMPLE_TIME_S)
     assert verdict.stable, verdict.reason
 

@@ -56,7 +56,7 @@ class NodeSpec:
                              "e.g. /x/rig")
         if not os.path.isfile(params_file):
             raise ValueError(f"--node {executable} {fqn}: no parameters file {params_file}")
-        self.executable, self.params_file = executable, params_file
+        self.executable, self.fqn, self.params_file = executable, fqn, params_file
         self.namespace, self.name = fqn.rsplit("/", 1)
         self.namespace = self.namespace or "/"
 
@@ -74,8 +74,7 @@ class NodeSpec:
                 return node_class(executor=executor, **self.node_options())
             node = node_class(**self.node_options())
         except RCLError as err:    # a malformed parameters file
-            raise ValueError(f"--node {self.executable} {self.namespace.rstrip('/')}/"
-                             f"{self.name}: invalid ROS arguments: "
+            raise ValueError(f"--node {self.executable} {self.fqn}: invalid ROS arguments: "
                              f"{str(err).split(', at ')[0]}") from None
         executor.add_node(node)
         return node
@@ -90,7 +89,7 @@ class Composition:
         if len(rigs) > 1:
             raise ValueError(f"--node: a container holds at most one rig, got {len(rigs)} "
                              "(run one container per axis)")
-        names = [f"{spec.namespace.rstrip('/')}/{spec.name}" for spec in specs]
+        names = [spec.fqn for spec in specs]
         duplicated = sorted({name for name in names if names.count(name) > 1})
         if duplicated:
             raise ValueError(f"--node: {', '.join(duplicated)} given twice")

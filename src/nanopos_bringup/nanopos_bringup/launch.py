@@ -120,7 +120,7 @@ def container_commands(scenario: Scenario, params_dir: pathlib.Path,
     ``recorder_is_composed``)."""
     by_axis: dict[str, list] = {}
     if recorder_params is not None:
-        if len(scenario.rigs) != 1:
+        if not recorder_is_composed(scenario):
             raise ValueError("the recorder is composed only with a single axis")
         by_axis[scenario.nodes[0].namespace] = [
             ("nanopos_bringup/recorder", "/recorder", recorder_params)]

@@ -2,7 +2,9 @@
 
 Messages are placed in the recording at their header stamp (simulation time); an unstamped
 one, and the recorder's own diagnostics, at the simulation time reached so far, so the recorder
-needs no ``/clock`` subscription of its own (``use_sim_time``). Parameters: ``output_dir`` (the recording folder, created), ``topics`` and ``types`` (the
+needs no ``/clock`` subscription of its own (``use_sim_time``).
+
+Parameters: ``output_dir`` (the recording folder, created), ``topics`` and ``types`` (the
 topics to record with their types, subscribed at start-up), ``discover`` (also record topics
 that appear later, looked for every 0.5 s). Messages are taken as raw CDR bytes and written
 unchanged, so what is received is what is written. On Ctrl-C/SIGTERM it takes what is still
@@ -12,7 +14,6 @@ from __future__ import annotations
 
 import time
 
-from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
@@ -21,6 +22,7 @@ from nanopos_common.entry import make_executor, run_node, stop_requested
 from nanopos_common.params import declare_schema
 from nanopos_common.qos import DEFAULT, qos_for_topic
 from nanopos_common.schema import Parameter
+from nanopos_common.stamps import stamp_from_ns
 
 from .bag import BagWriter
 from .messages import message_class
@@ -97,7 +99,7 @@ class Recorder(Node):
     def _publish_diagnostics(self):
         counts = {t.name: t.count for t in self.bag.topics.values()}
         self.diagnostics_pub.publish(diagnostic_array(
-            _stamp(self.bag.last_log_time_ns), "recorder",
+            stamp_from_ns(self.bag.last_log_time_ns), "recorder",
             {"messages_written": self.bag.message_count, **counts}, message=str(self.bag.path)))
 
     def spin(self):
@@ -116,9 +118,6 @@ class Recorder(Node):
         self.bag.close()
         self.get_logger().info(f"recording closed: {written} messages in {self.bag.path}")
 
-
-def _stamp(time_ns: int) -> Time:
-    return Time(sec=time_ns // 1_000_000_000, nanosec=time_ns % 1_000_000_000)
 
 
 def _qos_yaml(qos) -> str:

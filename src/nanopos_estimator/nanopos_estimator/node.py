@@ -19,6 +19,7 @@ from nanopos_common.diagnostics import diagnostic_array
 from nanopos_common.entry import run_node
 from nanopos_common.params import declare_schema, parameter_values
 from nanopos_common.qos import BLOCKS, DEFAULT, EVENTS
+from nanopos_common.stamps import stamp
 from nanopos_interfaces.msg import ParameterEstimate, SensorBlock
 
 from .blocks import BlockEstimator
@@ -26,10 +27,6 @@ from .estimator_settings import ESTIMATOR_PARAMETERS, estimator_settings, make_e
 
 __all__ = ["Estimator", "main"]
 
-
-def _stamp(time_s: float) -> Time:
-    nanoseconds = int(round(time_s * 1e9))
-    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 
 class Estimator(Node):
@@ -71,7 +68,7 @@ class Estimator(Node):
                                 restarts=answer.restarts,
                                 forgetting_factor=answer.forgetting_factor,
                                 reason=answer.reason)
-        out.header.stamp = _stamp(answer.end_time_s)
+        out.header.stamp = stamp(answer.end_time_s)
         out.header.frame_id = self.get_namespace()
         self.estimate_pub.publish(out)
         self.last_stamp, self.last_answer = out.header.stamp, answer

@@ -19,7 +19,6 @@ import time
 
 import numpy as np
 import rclpy
-from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -30,6 +29,7 @@ from nanopos_common.diagnostics import diagnostic_array
 from nanopos_common.entry import make_executor, run_node, stop_requested
 from nanopos_common.params import declare_schema
 from nanopos_common.qos import BLOCKS, DEFAULT, EVENTS, LATCHED
+from nanopos_common.stamps import stamp
 from nanopos_controller.kernels import get_law
 from nanopos_interfaces.msg import (BlockScalars, ControllerTuning, ModalParameters,
                                     ParameterEstimate, SensorBlock, SupervisorMode)
@@ -41,10 +41,6 @@ __all__ = ["Rig", "main", "ACK_WAIT_S"]
 ACK_WAIT_S = 5.0   # at shutdown, how long reliable subscribers may take to acknowledge
 STOP_CHECK_S = 0.1   # the lockstep wait looks for a stop request and its time-out this often
 
-
-def _stamp(time_s: float) -> Time:
-    nanoseconds = int(round(time_s * 1e9))
-    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 
 def _doubles(values: np.ndarray) -> array.array:
@@ -238,7 +234,7 @@ class Rig(Node):
         msg = ModalParameters(first_sample=change.first_sample, omega_n_rad_s=_doubles(omega),
                               zeta=_doubles(zeta), sigma=_doubles(sigma),
                               static_gain=change.plant.static_gain, reason=change.reason)
-        msg.header.stamp = _stamp(change.first_sample * self.loop.sample_time_s)
+        msg.header.stamp = stamp(change.first_sample * self.loop.sample_time_s)
         msg.header.frame_id = self.get_namespace()
         self.truth_pub.publish(msg)
 
@@ -251,7 +247,7 @@ class Rig(Node):
                           sample_time_s=self.loop.sample_time_s, mode=block.mode,
                           scheme=block.scheme, reference=_doubles(block.reference),
                           actuator_v=_doubles(block.actuator_v), sensor_v=_doubles(block.sensor_v))
-        msg.header.stamp = _stamp(t_first_s)
+        msg.header.stamp = stamp(t_first_s)
         self.sensor_pub.publish(msg)
         self.clock_pub.publish(Clock(clock=msg.header.stamp))
         error = block.sensor_v - block.reference
@@ -260,7 +256,7 @@ class Rig(Node):
                                sensor_v=float(block.sensor_v[-1]),
                                tracking_error_v=float(error[-1]),
                                tracking_error_rms_v=float(np.sqrt(np.mean(error * error))))
-        scalars.header.stamp = _stamp(t_first_s + (len(error) - 1) * self.loop.sample_time_s)
+        scalars.header.stamp = stamp(t_first_s + (len(error) - 1) * self.loop.sample_time_s)
         self.scalars_pub.publish(scalars)
         self.counts["blocks_published"] += 1
 
@@ -285,7 +281,7 @@ class Rig(Node):
             + f", {sim_s:.3f} s simulated, real-time factor {sim_s / wall_s:.2f}")
         level = DiagnosticStatus.WARN if self.counts["deadline_misses"] else DiagnosticStatus.OK
         self.diagnostics_pub.publish(diagnostic_array(
-            _stamp(sim_s), f"{self.get_namespace().rstrip('/')}/rig",
+            stamp(sim_s), f"{self.get_namespace().rstrip('/')}/rig",
             values, level=level, message="finished" if final else "running"))
 
     def spin(self):
@@ -314,7 +310,7 @@ class Rig(Node):
             k += 1
         if stop_requested():
             return    # stopped early: close() reports the counts
-        self.clock_pub.publish(Clock(clock=_stamp(self.loop.sample_index
+        self.clock_pub.publish(Clock(clock=stamp(self.loop.sample_index
                                                   * self.loop.sample_time_s)))
         self._publish_diagnostics(final=True)
         self.finished = True

@@ -294,10 +294,10 @@ class SampleLoop:
                          self.daq.adc.step_v, self._identification_std_v,
                          self.daq.sensor_noise_std_v])
 
-    def _inputs(self, n_samples: int) -> np.ndarray:
-        """Reference and unit-variance noise streams (rows) for the next ``n_samples``, made
-        ahead in chunks (the streams are the same as sample-by-sample draws; only the cost
-        falls)."""
+    def _inputs(self, n_samples: int) -> int:
+        """Where the next ``n_samples`` columns start in ``self._ahead``: the reference and the
+        unit-variance noise streams (rows), made ahead in chunks (the streams are the same as
+        sample-by-sample draws; only the cost falls)."""
         if self._ahead_used + n_samples > self._ahead.shape[1]:
             n_new = max(n_samples, _LOOKAHEAD_SAMPLES)
             rest = self._ahead[:, self._ahead_used:]

@@ -1,0 +1,17 @@
+"""Simulation time as ROS ``builtin_interfaces/Time`` stamps (every node stamps from the data's
+sample times, never from a clock)."""
+from __future__ import annotations
+
+from builtin_interfaces.msg import Time
+
+__all__ = ["stamp", "stamp_from_ns"]
+
+
+def stamp_from_ns(time_ns: int) -> Time:
+    """``time_ns`` nanoseconds (>= 0) as a stamp."""
+    return Time(sec=time_ns // 1_000_000_000, nanosec=time_ns % 1_000_000_000)
+
+
+def stamp(time_s: float) -> Time:
+    """``time_s`` seconds (>= 0), rounded to the nanosecond, as a stamp."""
+    return stamp_from_ns(int(round(time_s * 1e9)))
