@@ -255,24 +255,16 @@ def _rig_diagnostics(bag_dir: pathlib.Path, namespaces) -> dict:
 
 def run_graph(mapping: dict, *, label: str, domain_id: int | None = None, keep: bool = False,
               run_dir: pathlib.Path | None = None, env=None, before=None, after=None,
-              extra_pids=(), extra_sensor_readers: int = 0) -> GraphRun:
+              extra_pids=(), wait_for=()) -> GraphRun:
     """Launch the scenario ``mapping`` (full graph, each node its own process), measure it and
     return the figures. ``before(run_dir, domain_id)`` / ``after()`` run around the launch (a
-    probe node, say); ``extra_sensor_readers`` are readers of ``sensor`` besides the graph's
-    (a probe), which the rigs then wait for too, so that they do not start before the recorder
-    has matched (blocks published before a volatile reader matches are not its to get)."""
-    import dataclasses
+    probe node, say); ``wait_for`` names readers besides the graph's recorder (a probe that
+    answers ``~/endpoints_matched``), which the rigs then wait for by name."""
     from nanopos_bringup.launch import launch
     from nanopos_bringup.scenario import scenario_from_mapping
 
     domain_id = next(_DOMAIN) if domain_id is None else domain_id
     scenario = scenario_from_mapping(mapping, label.replace(" ", "_"))
-    if extra_sensor_readers:
-        scenario = dataclasses.replace(scenario, nodes=tuple(
-            dataclasses.replace(n, parameters={
-                **n.parameters,
-                "wait_for_subscribers": n.parameters["wait_for_subscribers"] + extra_sensor_readers})
-            if n.executable == "rig" else n for n in scenario.nodes))
     folder = pathlib.Path(run_dir or tempfile.mkdtemp(prefix="nanopos-bench-"))
     nodes: dict[str, NodeUsage] = {}
     done = threading.Event()
@@ -284,7 +276,8 @@ def run_graph(mapping: dict, *, label: str, domain_id: int | None = None, keep: 
     poller.start()
     started = time.monotonic()
     try:
-        summary = launch(scenario, run_dir=folder, domain_id=domain_id, out=None, env=env)
+        summary = launch(scenario, run_dir=folder, domain_id=domain_id, out=None, env=env,
+                         wait_for=wait_for)
     finally:
         done.set()
         poller.join()

@@ -8,7 +8,12 @@ max, and how many wake-ups came more than one block (``--block-ms``) late: each 
 have been at least one missed block, whatever the graph does.
 
     python scripts/bench_wakeup.py [--seconds 10] [--sleep-ms 0.1 0.5] [--block-ms 1]
-    chrt -f 10 python scripts/bench_wakeup.py       # the same at real-time priority
+    python scripts/bench_wakeup.py --fifo 10        # the same at real-time priority
+    chrt -f 10 python scripts/bench_wakeup.py       # (as this)
+
+``--fifo N`` sets this process to SCHED_FIFO N itself (root or CAP_SYS_NICE; it says so when
+refused). A miss counted the rig's way - per block, as ``bench_realtime.py``'s floor does -
+is at least one per wake-up later than a block; this counts the wake-ups.
 
 Benchmarks are not tests: nothing here asserts a time.
 """
@@ -38,7 +43,15 @@ def main():
     parser.add_argument("--sleep-ms", type=float, nargs="+", default=[0.1, 0.5])
     parser.add_argument("--block-ms", type=float, default=1.0,
                         help="a wake-up later than this is a missed block")
+    parser.add_argument("--fifo", type=int, metavar="PRIORITY",
+                        help="run at SCHED_FIFO PRIORITY (as chrt -f PRIORITY)")
     args = parser.parse_args()
+    if args.fifo is not None:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(args.fifo))
+        except PermissionError as err:
+            print(f"SCHED_FIFO not permitted here ({err.strerror}): measuring at the current "
+                  "policy")
     policy = {os.SCHED_OTHER: "SCHED_OTHER", os.SCHED_FIFO: "SCHED_FIFO",
               os.SCHED_RR: "SCHED_RR"}.get(os.sched_getscheduler(0), "other")
     print(f"{os.cpu_count()} CPUs, {policy} priority {os.sched_getparam(0).sched_priority}, "

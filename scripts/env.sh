@@ -14,5 +14,8 @@ export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 # one OpenBLAS thread per process: its worker threads cost far more than they give on 2 cores
 # shared by the graph's processes (docs/performance.md)
 export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"
+# the project's Fast DDS profile (50 ms writer heartbeats, 0.5 s participant announcements:
+# fast stops and fast tool answers, docs/reliability.md) unless the user has one
+export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$_nanopos_root/config/dds/fastdds.xml}"
 export NANOPOS_ROOT="$_nanopos_root"
 unset _nanopos_root _nanopos_setup _nanopos_opts

@@ -1,35 +1,49 @@
 #!/usr/bin/env python3
-"""Seed 001, Tables 2 and 3: PI with PPF, PI with a fixed notch (NF) and PI with POEDM (the
-adaptive notch), the paper beside ours.
+"""Seed 001, Tables 2 and 3 and Figs. 11-12, with Algorithm 1 deciding: PI with PPF, PI with a
+fixed notch (NF) and PI with POEDM (the adaptive notch), the paper beside ours.
 
-Usage: ``scripts/reproduce_seed001_table2.py [--seeds 5] [--search]``.
+Usage: ``scripts/reproduce_seed001_table2.py [--seeds 3] [--search]``.
 
-Set-up (Sec. 5.2, Fig. 7b): the unit-gain second-order stage of eq. 1, ``zeta = 0.01``, 56 Hz
-changing to 40 Hz at 6 s (a set-mode event: ``omega_n`` and ``sigma`` move together, the gain
-stays 1), 10 kHz, 20 s, white sensor noise of variance 1e-6 V**2 (``sigma_n**2`` of Sec. 5.2),
-ideal +-10 V converters, blocks of 10 ms. References: triangles of 1 V amplitude (2 V peak to
-peak) at 1, 2, 5, 10, 30 Hz (and 3 Hz, Table 3 only), starting at 0 and rising. The laws run
-in the rig's sample loop (``nanopos_plant.sample_loop.SampleLoop``) as kernels ``ppf``,
-``notch`` and ``anf``:
+Every run goes through ``nanopos_bringup.pipeline.run_pipeline``: the graph of one axis in one
+process with the nodes' lockstep semantics (the rig's ``SampleLoop``, the estimator node's
+``BlockEstimator``, the controller node's ``Retuner``, the supervisor node's ``Poedm``).
+``tests/graph/test_poedm_graph.py`` shows that the lockstep graph of ``poedm.yaml`` records the
+same samples, modes and tunings as this pipeline, so the modes and notch centres below are the
+graph's own decisions: the POEDM supervisor leaves closed loop when its observer ``L_c`` says
+so, ends the identification when ``L_o`` says so (and ``t_o0`` has passed), and the controller
+re-centres the notch from the identification's estimates only.
 
-* PI + PPF and PI + NF: filter at 56 Hz, kept through the change (Sec. 5.2: "the frequency of
-  PPF and NF is defined as 56 Hz").
-* PI + POEDM: the ANF at 56 Hz until 6 s, then open-loop identification
-  (``SampleLoop.request_mode(OPEN_LOOP_IDENTIFICATION, 1 V)``: ``u = r1 + r2``, ``r2`` unit-
-  variance Gaussian noise, Sec. 4 item 3 and Sec. 5.1) for a fixed window ``t_o``, the
-  estimator run on the window's ``u`` and ``y``, ``retune.decide("anf", ...)`` on its estimate
-  (bounds widened to 10-1000 Hz: the default 50 Hz floor is seed 000's), then closed loop
-  again with the ANF on the estimate (bumpless). **This is a fixed schedule, not Algorithm 1**:
-  the switch to identification happens at the known change time and the switch back after the
-  fixed window; no observer ``L_c``/``L_o`` decides (the POEDM supervisor is
-  ``nanopos_controller/poedm.py``, written separately). Our ``t_o`` is 1 s; the paper's
-  ``t_o0 = 0.05 s`` (Table 3) is run as a variant, and so is ``r2`` of 0.1 V (the paper sets
-  ``r2`` "according to the degree of disturbance" and does not print it for Table 2).
-* Estimators: the algebraic estimator (seed 000, ``nanopos_estimator.algebraic``; its last
-  accepted estimate in the window) for the main table; as variants, if
-  ``nanopos_estimator.rls`` is present, the paper's VFF-RLS on eq. 12 (the running estimate at
-  the end of the window: Algorithm 1 moves the ANF with ``theta(k)``) and the delta-operator
-  RLS of ``rls.py`` (its running estimate likewise).
+Set-up (Sec. 5.2, Fig. 7b): the unit-gain stage of eq. 1 (``config/plants/seed001_stage``,
+``zeta = 0.01``), 56 Hz changing to 40 Hz at 6 s (a ``set_mode`` event: ``omega_n`` and
+``sigma`` move together, the gain stays 1), 10 kHz, 20 s, white sensor noise of variance 1e-6 V**2
+(``sigma_n**2`` of Sec. 5.2), ideal +-10 V converters, blocks of 10 ms. References: triangles of
+1 V amplitude (2 V peak to peak) at 1, 2, 5, 10, 30 Hz (and 3 Hz, Table 3), starting at 0 and
+rising. The laws are the ``ppf``, ``notch`` and ``anf`` kernels, tuned with ``tune_for:
+seed001_stage`` (``ppf.SEED001_DESIGN``, ``notch.SEED001_NF_DESIGN``,
+``notch.SEED001_ANF_DESIGN``, chosen by ``--search``, below).
+
+* PI + PPF and PI + NF: filter at 56 Hz all run (Sec. 5.2: "the frequency of PPF and NF is
+  defined as 56 Hz").
+* PI + POEDM: the ANF at 56 Hz; estimator ``delta_rls`` (``docs/rls.md``: the paper's VFF-RLS
+  on eq. 12 cannot identify at this noise, ``scripts/reproduce_seed001_poedm_causes.py``
+  measures it here too); controller ``anf`` with ``retune_from_mode: identification`` and a
+  10 Hz floor; supervisor ``error_growth`` (limit 3, ``docs/poedm.md``), min_estimates 3 within
+  2 %. Three supervisor settings:
+
+  - ``paper``: Table 3's ``t_c0`` and ``t_o0`` per frequency (2 s / 50 ms; 3 s at 10 and 30 Hz;
+    100 ms at 30 Hz), ``r2`` of 1 V (Sec. 5.1's level; Table 2's is not printed);
+  - ``default``: the supervisor's defaults ``t_c0`` 0.5 s, ``t_o0`` 1 s, ``r2`` 1 V;
+  - ``ours``: the paper's ``t_c0``/``t_o0`` with ``r2`` of 0.1 V, 100 times the sensor noise
+    (a 40 dB identification SNR, where ``delta_rls`` settles within 21 ms: ``docs/rls.md``),
+    Sec. 4 item 3's "according to the degree of disturbance" read as a rule. It is the best
+    the method allows here without tuning to the table
+    (``scripts/reproduce_seed001_poedm_causes.py``).
+
+  The observer's EWMA weight is per block; every variant uses the weight that gives poedm.yaml's
+  memory (0.05 per 1 ms block, 19.5 ms) at 10 ms blocks (``poedm.observer_weight_for``: 0.40).
+* ANF moved at the change: the notch set to the true 40 Hz in the block of the change, no
+  identification (``pipeline.run_truth_tuned``): what POEDM could reach with a perfect,
+  instantaneous identification and no mode switch.
 
 Metrics, eqs. 14-16 (readings):
 * ``k*`` (eq. 16) minimises the largest ``|y(t) - r(t - k T_s)|`` over the whole record, for
@@ -40,31 +54,35 @@ Metrics, eqs. 14-16 (readings):
   reference, in %.
 * ``e_m-cl``: eqs. 14 and 16 over the samples run in closed loop only (Sec. 5.2: "e_m is
   replaced by e_m-cl"), with its own ``k*``: the whole record's is set by the open-loop phase.
-* Also printed: ``e_m`` from 2 s after the switch back (eqs. 14, 16 over those samples), when
-  the ringing the identification leaves has decayed (``docs/seed001_control.md``); a run has
-  *diverged* when ``y`` spans more than 1.5 times the reference over the last 5 s.
+  It includes the ringing before the supervisor leaves closed loop and after it returns.
+* ``e_m settled``: eqs. 14 and 16 from 2 s after the last switch back; a run has *diverged*
+  when ``y`` spans more than 1.5 times the reference over the last 5 s.
 Cells are medians over ``--seeds`` noise seeds (sensor noise and ``r2``).
 
-PI gains (how they were chosen): for each law, the gains and the filter's own design values
-that minimise the geometric mean of ``e_rms`` over the five Table 2 frequencies on this very
-experiment (seed 0), among the candidates of a grid whose predicted loop passes the rig's
-stability check (``stability.check_plant_loop``, modulus margin >= 0.1) on every stage the law
-must run on: the 56 Hz and the 40 Hz stage for PPF and NF, which are not retuned (PPF also on
-the 40 Hz stage with its gain 10 % high: the ``ppf`` rule sets ``gamma`` from the estimated
-gain); for the ANF, which is, each stage with the notch on it and 5 % below and above it (the
-estimate's error; the check ``decide`` runs always sees the notch on the modelled resonance).
-The ANF design is scored with the notch moved at the change, without identification.
-``--search`` reruns that search (about 7 minutes); the
-modules keep its result (``notch.SEED001_ANF_DESIGN``, ``notch.SEED001_NF_DESIGN``,
-``ppf.SEED001_DESIGN``). The paper only says that the PI "is adjusted to achieve the optimal
-parameters".
+Table 3: ``actual t_c`` is the time (from the start) at which the supervisor left closed loop
+(the paper's 6.08-6.68 s are 0.08-0.68 s after the change), ``actual t_o`` how long the
+identification lasted, as decided by the supervisor.
 
-About 40 s (plus a one-off compile of ~20 s).
+Figures (``runs/reproduce_seed001_table2/``, seed 0): ``fig11_1hz.png`` (r and y of each law at
+1 Hz), ``fig12_tracking_error.png`` (eq. 17 per frequency with the POEDM mode trace) and
+``fig12_switch.png`` (the same around the switch).
+
+PI gains (``--search``): for each law, the gains and the filter's own design values that
+minimise the geometric mean of ``e_rms`` over the five Table 2 frequencies on this experiment
+(seed 0), among the candidates of a grid whose predicted loop passes the rig's stability check
+(``stability.check_plant_loop``, modulus margin >= 0.1) on every stage the law must run on: the
+56 Hz and the 40 Hz stage for PPF and NF, which are not retuned (PPF also on the 40 Hz stage
+with its gain 10 % high: the ``ppf`` rule sets ``gamma`` from the estimated gain); for the ANF,
+which is, each stage with the notch on it and 5 % below and above it (the estimate's error). The
+ANF design is scored with the notch moved at the change, without identification. ``--search``
+reruns that search (about 7 minutes); the modules keep its result. The paper only says that the
+PI "is adjusted to achieve the optimal parameters".
+
+About 95 s of CPU with 3 seeds (plus a one-off compile); longer on a loaded machine.
 """
 from __future__ import annotations
 
 import argparse
-import collections
 import dataclasses
 import itertools
 import math
@@ -74,24 +92,27 @@ import sys
 import time
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
-for _package in ("nanopos_common", "nanopos_plant", "nanopos_controller", "nanopos_estimator"):
+for _package in ("nanopos_common", "nanopos_plant", "nanopos_controller", "nanopos_estimator",
+                 "nanopos_bringup"):
     sys.path.insert(0, str(ROOT / "src" / _package))
 
 import numpy as np  # noqa: E402
 
+from nanopos_bringup.pipeline import (PipelineRun, run_pipeline, run_stale,  # noqa: E402
+                                      run_truth_tuned)
+from nanopos_bringup.scenario import Scenario, scenario_from_mapping  # noqa: E402
 from nanopos_controller import notch, ppf  # noqa: E402
 from nanopos_controller.jit import jit  # noqa: E402
-from nanopos_controller.retune import EstimateBounds, RigContext, decide  # noqa: E402
+from nanopos_controller.poedm import PoedmSettings, observer_weight_for  # noqa: E402
 from nanopos_controller.stability import check_plant_loop  # noqa: E402
-from nanopos_estimator.algebraic import AlgebraicEstimator  # noqa: E402
 from nanopos_plant.daq import Converter, DaqChain  # noqa: E402
 from nanopos_plant.modal import ModalPlant  # noqa: E402
 from nanopos_plant.payload import SetModeEvent  # noqa: E402
 from nanopos_plant.reference import Triangle  # noqa: E402
-from nanopos_plant.sample_loop import (CLOSED_LOOP, OPEN_LOOP_IDENTIFICATION,  # noqa: E402
-                                       SampleLoop)
+from nanopos_plant.sample_loop import SampleLoop  # noqa: E402
 
-SAMPLE_TIME_S = 1e-4
+SAMPLE_RATE_HZ = 10000.0
+SAMPLE_TIME_S = 1.0 / SAMPLE_RATE_HZ
 ZETA = 0.01
 BEFORE_HZ, AFTER_HZ = 56.0, 40.0
 CHANGE_S = 6.0
@@ -99,11 +120,7 @@ DURATION_S = 20.0
 NOISE_STD_V = 1e-3            # sigma_n**2 = 1e-6, Sec. 5.2
 AMPLITUDE_V = 1.0
 BLOCK_SIZE = 100              # 10 ms
-IDENTIFICATION_STD_V = 1.0    # r2: unit variance (Sec. 5.1)
-SMALL_IDENTIFICATION_STD_V = 0.1  # a variant: r2 "according to the degree of disturbance"
-WINDOW_S = 1.0                # our t_o
-PAPER_WINDOW_S = 0.05         # the paper's t_o0, Table 3
-BAND = 0.05                   # "identified": an estimate within 5 % of 40 Hz (Table 1's ST)
+OBSERVER_MEMORY_S = 0.0195    # poedm.yaml's L_c memory: weight 0.05 per 1 ms block
 CENTRE_TOLERANCE = 0.05       # the ANF design must keep its margin with the notch 5 % off
 GAIN_TOLERANCE = 0.1          # and PPF (gamma from the estimated gain) with the gain 10 % high
 LAST_S = 5.0                  # divergence is judged on the last 5 s
@@ -111,11 +128,7 @@ SETTLED_S = 2.0               # e_m "settled": from 2 s after the switch back
 TABLE2_HZ = (1.0, 2.0, 5.0, 10.0, 30.0)
 TABLE3_HZ = (1.0, 2.0, 3.0, 5.0, 10.0, 30.0)
 SHIFT_GRID = 400
-
-DAQ = DaqChain(dac=Converter(0, -10.0, 10.0), adc=Converter(0, -10.0, 10.0),
-               sensor_noise_std_v=NOISE_STD_V)
-RIG = RigContext(sample_time_s=SAMPLE_TIME_S, dac_min_v=-10.0, dac_max_v=10.0)
-BOUNDS = EstimateBounds(min_frequency_hz=10.0, max_frequency_hz=1000.0)
+OUT_DIR = ROOT / "runs" / "reproduce_seed001_table2"
 
 # Table 2: PPF (e_m, e_rms), NF (e_m, e_rms), POEDM (e_m, e_m-cl, e_rms), in %.
 PAPER_TABLE2 = {1.0: (5.5, 1.5, 5.8, 2.1, 13.3, 1.5, 1.1),
@@ -128,36 +141,78 @@ PAPER_TABLE3 = {1.0: (2, 6.68, 0.05, 0.05), 2.0: (2, 6.08, 0.05, 0.05),
                 3.0: (2, 6.1, 0.05, 0.05), 5.0: (2, 6.11, 0.05, 0.05),
                 10.0: (3, 6.09, 0.05, 0.05), 30.0: (3, 6.14, 0.1, 0.76)}
 
-
-def seed001_plant(frequency_hz: float = BEFORE_HZ, static_gain: float = 1.0) -> ModalPlant:
-    """Eq. 1: ``omega**2 / (s**2 + 2 zeta omega s + omega**2)`` (``sigma = omega``), or with
-    another static gain ``sigma**2 / omega**2``."""
-    omega = 2.0 * math.pi * frequency_hz
-    return ModalPlant.from_arrays([omega], [ZETA], [math.sqrt(static_gain) * omega])
+DAQ = DaqChain(dac=Converter(0, -10.0, 10.0), adc=Converter(0, -10.0, 10.0),
+               sensor_noise_std_v=NOISE_STD_V)
 
 
-def _change() -> SetModeEvent:
+# --- the scenario -------------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class PoedmVariant:
+    """Supervisor and estimator settings of one POEDM column. ``None`` for ``t_c0``/``t_o0``:
+    the paper's Table 3 value at the reference frequency."""
+
+    label: str
+    min_closed_loop_s: float | None
+    min_identification_s: float | None
+    identification_std_v: float
+    estimator: str = "delta_rls"
+    estimator_settings: tuple = ()
+    error_growth_limit: float = 3.0
+    observer_memory_s: float = OBSERVER_MEMORY_S
+    block_size: int = BLOCK_SIZE
+
+    def supervisor(self, frequency_hz: float) -> dict:
+        paper = PAPER_TABLE3.get(frequency_hz, PAPER_TABLE3[1.0])
+        t_c0 = paper[0] if self.min_closed_loop_s is None else self.min_closed_loop_s
+        t_o0 = paper[2] if self.min_identification_s is None else self.min_identification_s
+        weight = observer_weight_for(self.block_size * SAMPLE_TIME_S, self.observer_memory_s)
+        return {"closed_loop_observer": "error_growth",
+                "error_growth_limit": self.error_growth_limit,
+                "observer_weight": weight, "min_closed_loop_s": float(t_c0),
+                "min_identification_s": float(t_o0),
+                "identification_std_v": self.identification_std_v,
+                "min_estimates": 3, "estimate_tolerance": 0.02}
+
+
+_DEFAULTS = PoedmSettings()
+VARIANTS = {
+    "paper": PoedmVariant("paper's t_c0/t_o0, r2 1 V", None, None, 1.0),
+    "default": PoedmVariant(f"defaults t_c0 {_DEFAULTS.min_closed_loop_s:g} s, t_o0 "
+                            f"{_DEFAULTS.min_identification_s:g} s, r2 1 V",
+                            _DEFAULTS.min_closed_loop_s, _DEFAULTS.min_identification_s, 1.0),
+    "ours": PoedmVariant("paper's t_c0/t_o0, r2 0.1 V (40 dB)", None, None, 0.1),
+}
+
+
+def table2_mapping(law: str, frequency_hz: float, seed: int,
+                   variant: PoedmVariant = VARIANTS["paper"]) -> dict:
+    """The scenario of one Table 2 run as a mapping (``config/scenarios`` form)."""
     omega = 2.0 * math.pi * AFTER_HZ
-    return SetModeEvent(CHANGE_S, 1, omega_n_rad_s=omega, sigma=omega)
+    axis = {"rig": {"plant": "seed001_stage", "sample_rate_hz": SAMPLE_RATE_HZ,
+                    "block_size": variant.block_size,
+                    "daq": {"dac_bits": 0, "adc_bits": 0, "dac_min_v": -10.0, "dac_max_v": 10.0,
+                            "adc_min_v": -10.0, "adc_max_v": 10.0,
+                            "sensor_noise_std_v": NOISE_STD_V},
+                    "reference": {"kind": "triangle", "amplitude_v": AMPLITUDE_V,
+                                  "frequency_hz": frequency_hz},
+                    "events": [{"time_s": CHANGE_S, "kind": "set_mode", "mode": 1,
+                                "omega_n_rad_s": omega, "sigma": omega}],
+                    "scheme": law, "tuning": {"tune_for": "seed001_stage"}}}
+    if law == "anf":
+        axis["estimator"] = {"method": variant.estimator,
+                             "settings": dict(variant.estimator_settings)}
+        axis["controller"] = {"scheme": "anf", "retune_from_mode": "identification",
+                              "min_frequency_hz": 10.0}
+        axis["supervisor"] = variant.supervisor(frequency_hz)
+    return {"description": f"seed 001 Table 2: {law} at {frequency_hz:g} Hz",
+            "duration_s": DURATION_S, "seed": seed, "pacing": "lockstep", "record": False,
+            "axes": {"x": axis}}
 
 
-def _rls_trackers() -> dict:
-    """The RLS trackers of ``nanopos_estimator.rls`` if that module is there and has them."""
-    try:
-        from nanopos_estimator import rls
-        return {"vff": rls.VffRlsTracker, "delta": rls.DeltaRlsTracker}
-    except (ImportError, AttributeError):
-        return {}
-
-
-# --- the laws -----------------------------------------------------------------------------
-def ppf_tuning(design: ppf.PpfDesign = ppf.SEED001_DESIGN) -> np.ndarray:
-    omega = 2.0 * math.pi * BEFORE_HZ
-    return design.params(omega, omega, sample_time_s=SAMPLE_TIME_S)
-
-
-def notch_tuning(design: notch.NotchDesign, centre_hz: float = BEFORE_HZ) -> np.ndarray:
-    return design.params(centre_hz, sample_time_s=SAMPLE_TIME_S)
+def table2_scenario(law: str, frequency_hz: float, seed: int,
+                    variant: PoedmVariant = VARIANTS["paper"]) -> Scenario:
+    return scenario_from_mapping(table2_mapping(law, frequency_hz, seed, variant),
+                                 f"seed001_table2_{law}")
 
 
 # --- runs ---------------------------------------------------------------------------------
@@ -165,111 +220,76 @@ def notch_tuning(design: notch.NotchDesign, centre_hz: float = BEFORE_HZ) -> np.
 class Record:
     reference_v: np.ndarray
     sensor_v: np.ndarray
-    closed_loop: np.ndarray
+    closed_loop: np.ndarray       # per sample: run in closed loop
 
 
 @dataclasses.dataclass(frozen=True)
-class Identification:
-    """What one POEDM run's identification window gave."""
-
-    estimate_hz: float         # the estimate the decision was taken on (NaN: none)
-    accepted: bool             # the ANF was moved to it
+class Switch:
+    time_s: float                 # simulation time from which the new mode runs
+    mode: int
     reason: str
-    identified_s: float        # first accepted estimate within BAND of 40 Hz, from the
-                               # window's start (NaN: none)
 
 
-def _loop(scheme: str, params: np.ndarray, frequency_hz: float, seed: int) -> SampleLoop:
-    return SampleLoop(seed001_plant(), DAQ, SAMPLE_TIME_S, Triangle(AMPLITUDE_V, frequency_hz),
-                      events=[_change()], seed=seed, scheme=scheme, tuning=params)
+@dataclasses.dataclass(frozen=True)
+class Table2Run:
+    record: Record
+    actuator_v: np.ndarray
+    switches: tuple[Switch, ...]
+    notch_hz: tuple[tuple[float, float], ...]    # (time_s, centre) of each accepted tuning
+    block_size: int
+
+    @property
+    def identifications(self) -> list[tuple[float, float]]:
+        """``(start_s, stop_s)`` of each identification (``stop_s`` NaN if never closed)."""
+        spans, start = [], None
+        for s in self.switches:
+            if s.mode == 1 and start is None:
+                start = s.time_s
+            elif s.mode == 0 and start is not None:
+                spans.append((start, s.time_s))
+                start = None
+        if start is not None:
+            spans.append((start, math.nan))
+        return spans
 
 
-def _run(loop: SampleLoop, before_block=None) -> Record:
-    blocks = []
-    for index in range(int(round(DURATION_S / (BLOCK_SIZE * SAMPLE_TIME_S)))):
-        if before_block is not None:
-            before_block(index, blocks)
-        blocks.append(loop.run_block(BLOCK_SIZE))
-    return Record(np.concatenate([b.reference for b in blocks]),
-                  np.concatenate([b.sensor_v for b in blocks]),
-                  np.concatenate([np.full(BLOCK_SIZE, b.mode == CLOSED_LOOP) for b in blocks]))
-
-
-def run_fixed(scheme: str, params: np.ndarray, frequency_hz: float, seed: int) -> Record:
-    """A law kept as tuned all run (PPF, NF)."""
-    return _run(_loop(scheme, params, frequency_hz, seed))
-
-
-def _block_of(time_s: float) -> int:
-    return int(round(time_s / (BLOCK_SIZE * SAMPLE_TIME_S)))
-
-
-def run_anf_on_truth(design: notch.NotchDesign, frequency_hz: float, seed: int) -> Record:
-    """The ANF moved to 40 Hz at the change itself, without identification (a reference)."""
-    loop = _loop("anf", notch_tuning(design), frequency_hz, seed)
-
-    def move(index, blocks):
-        if index == _block_of(CHANGE_S):
-            loop.request_tuning("anf", notch_tuning(design, AFTER_HZ))
-
-    return _run(loop, move)
-
-
-def _identify(estimator: str, actuator_v, sensor_v) -> tuple[float, float, float, float]:
-    """``(omega_n_rad_s, zeta, sigma, identified_s)`` from one window (NaNs: no estimate)."""
-    if estimator == "algebraic":
-        estimates = AlgebraicEstimator(SAMPLE_TIME_S, reset_time_s=0.1).update(actuator_v,
-                                                                              sensor_v)
-        last = estimates[-1] if estimates else None
-        values = (last.omega_n_rad_s, last.zeta, last.sigma) if last else (math.nan,) * 3
+def _record(run: PipelineRun, block_size: int) -> Record:
+    n = run.sensor_v.size
+    if run.answers:
+        modes = np.repeat([a.mode for a in run.answers], block_size)[:n]
     else:
-        tracker = _rls_trackers()[estimator](SAMPLE_TIME_S)
-        estimates = tracker.update(actuator_v, sensor_v)
-        running = tracker.running
-        values = (running.omega_n_rad_s, running.zeta, running.sigma)
-    target = 2.0 * math.pi * AFTER_HZ
-    good = [e.time_s for e in estimates if abs(e.omega_n_rad_s / target - 1.0) <= BAND]
-    return (*values, good[0] if good else math.nan)
+        modes = np.zeros(n, int)
+    return Record(run.reference, run.sensor_v, modes == 0)
 
 
-def run_poedm(frequency_hz: float, seed: int, *, window_s: float = WINDOW_S,
-              estimator: str = "algebraic", identification_std_v: float = IDENTIFICATION_STD_V,
-              design: notch.NotchDesign = notch.SEED001_ANF_DESIGN):
-    """The fixed schedule (module docstring): identification from the change for ``window_s``
-    with ``r2`` of ``identification_std_v``, then closed loop with the ANF on the estimate if
-    ``decide`` accepts it."""
-    loop = _loop("anf", notch_tuning(design), frequency_hz, seed)
-    start, stop = _block_of(CHANGE_S), _block_of(CHANGE_S + window_s)
-    found = []
-
-    def schedule(index, blocks):
-        if index == start:
-            loop.request_mode(OPEN_LOOP_IDENTIFICATION, identification_std_v)
-        if index == stop:
-            window = blocks[start:stop]
-            omega, zeta, sigma, identified_s = _identify(
-                estimator, np.concatenate([b.actuator_v for b in window]),
-                np.concatenate([b.sensor_v for b in window]))
-            decision = decide("anf", omega, zeta, sigma, rig=RIG, bounds=BOUNDS)
-            if decision.accepted:
-                loop.request_tuning("anf", decision.values)
-            loop.request_mode(CLOSED_LOOP)
-            found.append(Identification(omega / (2.0 * math.pi), decision.accepted,
-                                        decision.reason, identified_s))
-
-    record = _run(loop, schedule)
-    return record, found[0]
+def run_table2(law: str, frequency_hz: float, seed: int,
+               variant: PoedmVariant = VARIANTS["paper"]) -> Table2Run:
+    """One Table 2 run through the pipeline (``law``: ppf, notch, anf = POEDM, or truth = the
+    ANF moved at the change)."""
+    if law == "truth":
+        run = run_truth_tuned(table2_scenario("anf", frequency_hz, seed, variant), "/x", "anf")
+    elif law == "anf":
+        run = run_pipeline(table2_scenario("anf", frequency_hz, seed, variant), "/x")
+    else:
+        run = run_stale(table2_scenario(law, frequency_hz, seed, variant), "/x")
+    block_s = variant.block_size * SAMPLE_TIME_S
+    switches = tuple(Switch((block + 1) * block_s, d.mode, d.reason) for block, d in run.modes
+                     if d.reason)
+    notch_hz = tuple(((block + 1) * block_s, d.values[2] / (2.0 * math.pi))
+                     for block, d in run.tunings if d.accepted)
+    return Table2Run(_record(run, variant.block_size), run.actuator_v, switches, notch_hz,
+                     variant.block_size)
 
 
 # --- eqs. 14-16 ---------------------------------------------------------------------------
 @dataclasses.dataclass(frozen=True)
 class TrackingErrors:
-    shift: int        # k* of eq. 16, samples
-    e_m: float        # eq. 14, %
-    e_m_cl: float     # eqs. 14 and 16 over the closed-loop samples, %
-    e_rms: float      # eq. 15, %
+    shift: int          # k* of eq. 16, samples
+    e_m: float          # eq. 14, %
+    e_m_cl: float       # eqs. 14 and 16 over the closed-loop samples, %
+    e_rms: float        # eq. 15, %
     e_m_settled: float  # eqs. 14 and 16 from SETTLED_S after the last switch back, %
-    diverged: bool    # y spans more than 1.5 times the reference over the last LAST_S
+    diverged: bool      # y spans more than 1.5 times the reference over the last LAST_S
 
 
 @jit
@@ -287,7 +307,7 @@ def _largest_error(sensor_v, reference_v, shift, starts, stops, bound):
     return largest
 
 
-def _eq14(record: Record, period_samples: int, where: np.ndarray) -> tuple[int, float]:
+def eq14(record: Record, period_samples: int, where: np.ndarray) -> tuple[int, float]:
     """``(k*, e)`` of eqs. 16 and 14 over the samples ``where``: ``k*`` in
     ``[0, period_samples]`` on a grid of 1/400 period, then sample by sample around the best."""
     edges = np.diff(np.concatenate([[0], where.astype(np.int8), [0]]))
@@ -307,19 +327,35 @@ def _eq14(record: Record, period_samples: int, where: np.ndarray) -> tuple[int, 
     return best_shift, best
 
 
+def shifted_reference(record: Record, shift: int) -> np.ndarray:
+    """``r(t - k* T_s)``, 0 before the start."""
+    return np.concatenate([np.zeros(shift), record.reference_v[:record.reference_v.size - shift]])
+
+
+def _settled(record: Record) -> np.ndarray:
+    """The samples from ``SETTLED_S`` after the start of the last closed-loop run (after the
+    start for a law never switched)."""
+    n = record.sensor_v.size
+    back = 0 if record.closed_loop.all() else n - int(np.argmin(record.closed_loop[::-1]))
+    return np.arange(n) >= back + int(round(SETTLED_S / SAMPLE_TIME_S))
+
+
+def settled_shift(record: Record, frequency_hz: float) -> int:
+    """``k*`` (eq. 16) over the settled closed loop: the shift Fig. 12 plots eq. 17 with."""
+    period = int(round(1.0 / (frequency_hz * SAMPLE_TIME_S)))
+    return eq14(record, period, _settled(record))[0]
+
+
 def tracking_errors(record: Record, frequency_hz: float) -> TrackingErrors:
     """Eqs. 14-16 of one record (readings in the module docstring)."""
     period = int(round(1.0 / (frequency_hz * SAMPLE_TIME_S)))
     n = record.sensor_v.size
     span = float(np.ptp(record.reference_v))
-    shift, largest = _eq14(record, period, np.ones(n, bool))
-    shifted = np.concatenate([np.zeros(shift), record.reference_v[:n - shift]])
-    rms = float(np.sqrt(np.mean((record.sensor_v - shifted) ** 2)))
-    _, largest_cl = _eq14(record, period, record.closed_loop)
-    # first sample of the last closed-loop run (0 for a law never switched)
-    back = 0 if record.closed_loop.all() else n - int(np.argmin(record.closed_loop[::-1]))
-    settled = np.arange(n) >= back + int(round(SETTLED_S / SAMPLE_TIME_S))
-    _, largest_settled = _eq14(record, period, settled)
+    shift, largest = eq14(record, period, np.ones(n, bool))
+    rms = float(np.sqrt(np.mean((record.sensor_v - shifted_reference(record, shift)) ** 2)))
+    _, largest_cl = eq14(record, period, record.closed_loop)
+    settled = _settled(record)
+    largest_settled = eq14(record, period, settled)[1] if settled.any() else math.nan
     late = slice(n - int(round(LAST_S / SAMPLE_TIME_S)), n)
     return TrackingErrors(shift, 100.0 * largest / span, 100.0 * largest_cl / span,
                           100.0 * rms / span, 100.0 * largest_settled / span,
@@ -327,18 +363,45 @@ def tracking_errors(record: Record, frequency_hz: float) -> TrackingErrors:
 
 
 # --- the design search (--search) -----------------------------------------------------------
+def seed001_plant(frequency_hz: float = BEFORE_HZ, static_gain: float = 1.0) -> ModalPlant:
+    """Eq. 1: ``omega**2 / (s**2 + 2 zeta omega s + omega**2)`` (``sigma = omega``), or with
+    another static gain ``sigma**2 / omega**2``."""
+    omega = 2.0 * math.pi * frequency_hz
+    return ModalPlant.from_arrays([omega], [ZETA], [math.sqrt(static_gain) * omega])
+
+
+def ppf_tuning(design: ppf.PpfDesign = ppf.SEED001_DESIGN) -> np.ndarray:
+    omega = 2.0 * math.pi * BEFORE_HZ
+    return design.params(omega, omega, sample_time_s=SAMPLE_TIME_S)
+
+
+def notch_tuning(design: notch.NotchDesign, centre_hz: float = BEFORE_HZ) -> np.ndarray:
+    return design.params(centre_hz, sample_time_s=SAMPLE_TIME_S)
+
+
+def _search_record(scheme: str, params: np.ndarray, frequency_hz: float,
+                   moved: np.ndarray | None = None) -> Record:
+    """A candidate design kept as tuned (or, ``moved``, retuned at the change), seed 0: the
+    rig's sample loop alone, nothing to decide."""
+    omega = 2.0 * math.pi * AFTER_HZ
+    loop = SampleLoop(seed001_plant(), DAQ, SAMPLE_TIME_S, Triangle(AMPLITUDE_V, frequency_hz),
+                      events=[SetModeEvent(CHANGE_S, 1, omega_n_rad_s=omega, sigma=omega)],
+                      seed=0, scheme=scheme, tuning=params)
+    blocks = []
+    for index in range(int(round(DURATION_S / (BLOCK_SIZE * SAMPLE_TIME_S)))):
+        if moved is not None and index == int(round(CHANGE_S / (BLOCK_SIZE * SAMPLE_TIME_S))):
+            loop.request_tuning(scheme, moved)
+        blocks.append(loop.run_block(BLOCK_SIZE))
+    sensor = np.concatenate([b.sensor_v for b in blocks])
+    return Record(np.concatenate([b.reference for b in blocks]), sensor,
+                  np.ones(sensor.size, bool))
+
+
 def _passes(scheme: str, params: np.ndarray, stage_hz: float,
             static_gain: float = 1.0) -> tuple[bool, float]:
     verdict = check_plant_loop(scheme, params, seed001_plant(stage_hz, static_gain), DaqChain(),
                                sample_time_s=SAMPLE_TIME_S)
     return verdict.stable, verdict.modulus_margin
-
-
-def _score(run) -> tuple[float, list[float]]:
-    """Geometric mean of e_rms over the Table 2 frequencies (``run(f)`` gives the record of
-    seed 0 at ``f``), and the e_rms themselves."""
-    values = [tracking_errors(run(f), f).e_rms for f in TABLE2_HZ]
-    return math.exp(statistics.fmean(math.log(v) for v in values)), values
 
 
 def search_designs() -> None:
@@ -357,15 +420,16 @@ def search_designs() -> None:
                 lambda d: [("anf", notch_tuning(d, stage_hz * (1.0 + error)), stage_hz)
                            for stage_hz in (BEFORE_HZ, AFTER_HZ)
                            for error in (0.0, -CENTRE_TOLERANCE, CENTRE_TOLERANCE)],
-                lambda d: lambda f: run_anf_on_truth(d, f, 0)),
+                lambda d: lambda f: _search_record("anf", notch_tuning(d), f,
+                                                   notch_tuning(d, AFTER_HZ))),
         "NF": (notch_grid, notch.SEED001_NF_DESIGN,
                lambda d: [("notch", notch_tuning(d), BEFORE_HZ),
                           ("notch", notch_tuning(d), AFTER_HZ)],
-               lambda d: lambda f: run_fixed("notch", notch_tuning(d), f, 0)),
+               lambda d: lambda f: _search_record("notch", notch_tuning(d), f)),
         "PPF": (ppf_grid, ppf.SEED001_DESIGN,
                 lambda d: [("ppf", ppf_tuning(d), BEFORE_HZ), ("ppf", ppf_tuning(d), AFTER_HZ),
                            ("ppf", ppf_tuning(d), AFTER_HZ, 1.0 + GAIN_TOLERANCE)],
-                lambda d: lambda f: run_fixed("ppf", ppf_tuning(d), f, 0)),
+                lambda d: lambda f: _search_record("ppf", ppf_tuning(d), f)),
     }
     for name, (grid, kept, checks, runs) in cases.items():
         started = time.time()
@@ -373,7 +437,9 @@ def search_designs() -> None:
         for design in grid:
             margins = [_passes(*check) for check in checks(design)]
             if all(stable and margin >= 0.1 for stable, margin in margins):
-                score, values = _score(runs(design))
+                run = runs(design)
+                values = [tracking_errors(run(f), f).e_rms for f in TABLE2_HZ]
+                score = math.exp(statistics.fmean(math.log(v) for v in values))
                 scored.append((score, design, [m for _, m in margins], values))
         scored.sort(key=lambda row: row[0])
         print(f"\n{name}: {len(scored)} of {len(grid)} grid points pass the check "
@@ -386,19 +452,9 @@ def search_designs() -> None:
 
 
 # --- printing -----------------------------------------------------------------------------
-def _median(values) -> float:
-    return float(statistics.median(values))
-
-
-def _reason_kind(reason: str) -> str:
-    """A refusal without its numbers: "estimate refused: zeta", "predicted closed loop is
-    unstable"."""
-    head = reason.split(" = ")[0]
-    return head if head != reason else reason.split(":")[0]
-
-
-def _cell(paper: float, ours: float) -> str:
-    return f"{paper:6.1f} /{ours:6.1f}"
+def median(values) -> float:
+    values = [v for v in values if not math.isnan(v)]
+    return float(statistics.median(values)) if values else math.nan
 
 
 def _design_lines() -> list[str]:
@@ -427,117 +483,210 @@ def _design_lines() -> list[str]:
     return lines
 
 
+def run_all(seeds, frequencies=TABLE3_HZ, variants=tuple(VARIANTS), progress=True):
+    """``{(law or variant, f): [Table2Run per seed]}``: PPF, NF, the ANF moved at the change
+    and each POEDM variant at Table 3's frequencies (``default`` at Table 2's only)."""
+    runs = {}
+    jobs = [(law, None) for law in ("ppf", "notch", "truth")] + [("anf", v) for v in variants]
+    for law, variant in jobs:
+        started = time.time()
+        for f in frequencies:
+            if f not in TABLE2_HZ and variant == "default":
+                continue
+            key = (variant or law, f)
+            runs[key] = [run_table2(law, f, s, VARIANTS[variant or "paper"]) for s in seeds]
+        if progress:
+            print(f"  ran {variant or law} ({time.time() - started:.0f} s)", flush=True)
+    return runs
+
+
+WHY = {
+    ("ppf", "e_m"): "ours 2-10x lower: tuned for this experiment (--search); gamma G(0) 0.9 "
+                    "lifts the loop's static gain tenfold and damps the mode (zeta 0.76-0.84, "
+                    "reproduce_seed001_fig9.py); the paper's PPF is within 5-10 % of its NF, "
+                    "as slow as a notch loop (PPF with NF's PI: 4.0 / 19.6 / 82.6 % at "
+                    "1 / 5 / 10 Hz, reproduce_seed001_poedm_causes.py)",
+    ("notch", "e_m"): "reproduced: the only fixed notch stable after the change is a slow "
+                      "integral (k_i 20)",
+    ("paper", "e_m"): "the ANF at 56 Hz is unstable on the 40 Hz stage (zeta -0.07) until the "
+                      "supervisor switches, r2 rings the mode in open loop, the restart of the "
+                      "set-aside PI kicks it, and the notch leaves it at zeta 0.014 "
+                      "(reproduce_seed001_fig9.py): e_m = e_m-cl = that ringing",
+    ("paper", "e_m_cl"): "our reading keeps the closed-loop samples around the switch; the "
+                         "paper's values sit near our e_m settled",
+    ("paper", "e_rms"): "1.1-1.7x the paper's at 2-10 Hz",
+    ("default", "e_m"): "1 s of r2 at 1 V rings the mode up; no restart kick (1 s is a whole "
+                        "number of periods)",
+    ("ours", "e_m"): "r2 0.1 V: less ringing; the restart kick stays",
+    ("ours", "e_rms"): "1.1-1.6x the paper's at 1-10 Hz",
+    ("truth", "e_m"): "POEDM's ceiling: perfect identification, no switch; already above "
+                      "our PPF at 1-10 Hz",
+}
+
+
+def print_tables(runs, seeds) -> dict:
+    errors = {key: [tracking_errors(r.record, key[1]) for r in rs] for key, rs in runs.items()}
+
+    def cell(key, attribute):
+        return median(getattr(e, attribute) for e in errors[key])
+
+    print("\nTable 2 (%): paper | ours | why   (ours: median of "
+          f"{len(seeds)} seeds; POEDM decided by Algorithm 1; why: on the first row of each)")
+    print(f"{'Hz':>4} {'law':28s} {'quantity':11s} {'paper':>7} {'ours':>7}   why")
+    for f in TABLE2_HZ:
+        paper = PAPER_TABLE2[f]
+        rows = [("PPF", "ppf", "e_m", paper[0]), ("PPF", "ppf", "e_rms", paper[1]),
+                ("NF", "notch", "e_m", paper[2]), ("NF", "notch", "e_rms", paper[3])]
+        for name in VARIANTS:
+            rows += [(f"POEDM {name}", name, "e_m", paper[4]),
+                     (f"POEDM {name}", name, "e_m_cl", paper[5]),
+                     (f"POEDM {name}", name, "e_rms", paper[6]),
+                     (f"POEDM {name}", name, "e_m_settled", math.nan)]
+        rows += [("ANF moved at the change", "truth", "e_m", math.nan)]
+        rows = [(*row, WHY.get(row[1:3], "") if f == TABLE2_HZ[0] else "") for row in rows]
+        for label, key, attribute, paper_value, why in rows:
+            quantity = attribute.replace("e_m_cl", "e_m-cl").replace("_settled", " settled")
+            paper_text = "-" if math.isnan(paper_value) else f"{paper_value:7.1f}"
+            print(f"{f:4g} {label:28s} {quantity:11s} {paper_text:>7} "
+                  f"{cell((key, f), attribute):7.1f}   {why}")
+        print()
+    print("POEDM variants: " + "; ".join(f"{k} = {v.label}" for k, v in VARIANTS.items()))
+
+    print("\nWho wins (ours, medians): e_m of each law, POEDM's e_m-cl and settled e_m")
+    print(f"{'Hz':>4} | {'PPF':>6} {'NF':>6} {'ANF@truth':>9} | " +
+          " | ".join(f"{name:>7} cl/settled" for name in VARIANTS))
+    for f in TABLE2_HZ:
+        print(f"{f:4g} | {cell(('ppf', f), 'e_m'):6.1f} {cell(('notch', f), 'e_m'):6.1f} "
+              f"{cell(('truth', f), 'e_m'):9.1f} | " +
+              " | ".join(f"{cell((name, f), 'e_m_cl'):7.1f} / {cell((name, f), 'e_m_settled'):5.1f}"
+                         for name in VARIANTS))
+
+    print("\nTable 3 (s): paper | ours | why   (POEDM as decided by the supervisor; ours: median, "
+          "and the range over the seeds)")
+    print(f"{'Hz':>4} {'variant':8s} | {'t_c0':>9} | {'actual t_c':>20} | {'t_o0':>11} | "
+          f"{'actual t_o':>20} | {'notch (Hz)':>10} | identifications")
+    for f in TABLE3_HZ:
+        paper = PAPER_TABLE3[f]
+        for name, variant in VARIANTS.items():
+            if (name, f) not in runs:
+                continue
+            rs = runs[name, f]
+            spans = [r.identifications for r in rs]
+            t_c = [s[0][0] if s else math.nan for s in spans]
+            t_o = [s[0][1] - s[0][0] if s else math.nan for s in spans]
+            centre = [r.notch_hz[-1][1] if r.notch_hz else math.nan for r in rs]
+            settings = variant.supervisor(f)
+            count = sorted({len(s) for s in spans})
+            print(f"{f:4g} {name:8s} | {paper[0]:3g} /{settings['min_closed_loop_s']:4g} | "
+                  f"{paper[1]:5.2f} /{median(t_c):5.2f} ({min(t_c):.2f}-{max(t_c):.2f}) | "
+                  f"{paper[2]:4.2f} /{settings['min_identification_s']:4.2f} | "
+                  f"{paper[3]:5.2f} /{median(t_o):5.2f} ({min(t_o):.2f}-{max(t_o):.2f}) | "
+                  f"{median(centre):10.2f} | {'/'.join(map(str, count))}")
+    after = [span[0][0] - CHANGE_S for rs in runs.values() for r in rs
+             for span in [r.identifications] if span]
+    print(f"why: t_c: the supervisor leaves closed loop once EWMA|e| has grown 3-fold, "
+          f"{min(after):.2f}-{max(after):.2f} s after the change (the paper's 0.08-0.68 s); t_o: "
+          "delta_rls gives 3 agreeing estimates within about 30 ms, so t_o0 plus the block that "
+          "ends it sets it (the paper: t_o0 itself below 30 Hz)")
+    diverged = {key: sum(e.diverged for e in es) for key, es in errors.items()}
+    bad = {key: n for key, n in diverged.items() if n}
+    print(f"\nruns diverged (y spans > 1.5 x the reference over the last {LAST_S:g} s): "
+          f"{bad or 'none'}")
+    return errors
+
+
+# --- Figs. 11-12 --------------------------------------------------------------------------
+def plot_figures(runs, errors) -> list[pathlib.Path]:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    OUT_DIR.mkdir(parents=True, exist_ok=True)
+    laws = (("ppf", "PI + PPF", "tab:blue"), ("notch", "PI + NF", "tab:orange"),
+            ("paper", "PI + POEDM (paper's t_o0, r2 1 V)", "tab:green"),
+            ("ours", "PI + POEDM (r2 0.1 V)", "tab:red"))
+    paths = []
+    # Fig. 11: 1 Hz, r and y of each law
+    fig, axes = plt.subplots(len(laws), 1, figsize=(10, 8.5), sharex=True)
+    for ax, (key, label, color) in zip(axes, laws):
+        run = runs[key, 1.0][0]
+        t = np.arange(run.record.sensor_v.size) * SAMPLE_TIME_S
+        ax.plot(t, run.record.reference_v, color="0.6", lw=0.8, label="r")
+        ax.plot(t, run.record.sensor_v, color=color, lw=0.6, label="y")
+        ax.axvline(CHANGE_S, color="tab:purple", ls="--", lw=0.8)
+        ax.set_ylabel("V")
+        ax.set_ylim(-3.0, 3.0)
+        ax.set_title(f"{label}: e_m {errors[key, 1.0][0].e_m:.1f} %", fontsize=9)
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("time (s); dashed: the resonance moves 56 -> 40 Hz")
+    fig.suptitle("Seed 001 Fig. 11 (ours): 1 Hz triangle, seed 0", fontsize=10)
+    fig.tight_layout()
+    paths.append(OUT_DIR / "fig11_1hz.png")
+    fig.savefig(paths[-1], dpi=100)
+    plt.close(fig)
+    # Fig. 12: tracking error (eq. 17) per frequency, and the POEDM mode
+    for name, window in (("fig12_tracking_error.png", (0.0, DURATION_S)),
+                         ("fig12_switch.png", (CHANGE_S - 0.2, CHANGE_S + 2.0))):
+        fig, axes = plt.subplots(len(TABLE3_HZ), 1, figsize=(10, 12), sharex=True)
+        for ax, f in zip(axes, TABLE3_HZ):
+            for key, label, color in laws:
+                if (key, f) not in runs:
+                    continue
+                run = runs[key, f][0]
+                shift = settled_shift(run.record, f)
+                t = np.arange(run.record.sensor_v.size) * SAMPLE_TIME_S
+                error = run.record.sensor_v - shifted_reference(run.record, shift)
+                ax.plot(t, error, color=color, lw=0.5, label=label)
+            twin = ax.twinx()
+            for key, color in (("paper", "tab:green"), ("ours", "tab:red")):
+                if (key, f) in runs:
+                    run = runs[key, f][0]
+                    t = np.arange(run.record.sensor_v.size) * SAMPLE_TIME_S
+                    twin.plot(t, ~run.record.closed_loop, color=color, ls=":", lw=1.0)
+            twin.set_ylim(-0.1, 4.0)
+            twin.set_yticks([0, 1], ["closed", "open"], fontsize=7)
+            ax.set_ylim(-1.2, 1.2)
+            ax.set_ylabel("V")
+            ax.set_title(f"{f:g} Hz", fontsize=9, loc="left")
+            ax.grid(alpha=0.3)
+            ax.set_xlim(*window)
+        axes[-1].set_xlabel("time (s)")
+        handles, labels = axes[0].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8)
+        fig.suptitle("Seed 001 Fig. 12 (ours): tracking error y(t) - r(t - k* T_s) (eq. 17, k* "
+                     "of the settled closed loop); dotted: POEDM mode (right axis), seed 0",
+                     fontsize=10)
+        fig.tight_layout(rect=(0, 0.04, 1, 0.97))
+        paths.append(OUT_DIR / name)
+        fig.savefig(paths[-1], dpi=90)
+        plt.close(fig)
+    return paths
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--seeds", type=int, default=5, help="noise seeds per cell (default 5)")
+    parser.add_argument("--seeds", type=int, default=3, help="noise seeds per cell (default 3)")
     parser.add_argument("--search", action="store_true",
                         help="rerun the design search (about 7 minutes) instead of the tables")
+    parser.add_argument("--no-plots", action="store_true", help="skip the PNGs")
     args = parser.parse_args()
     if args.search:
         search_designs()
         return 0
     started = time.time()
     seeds = range(args.seeds)
-    trackers = ["algebraic", *_rls_trackers()]
-
-    print("Seed 001, Tables 2-3: unit-gain stage, zeta 0.01, 56 -> 40 Hz at 6 s, 10 kHz, 20 s, "
-          f"sensor noise {NOISE_STD_V:g} V, 1 V triangles; median of {args.seeds} seeds")
+    print("Seed 001, Tables 2-3 with Algorithm 1 deciding: unit-gain stage, zeta 0.01, "
+          f"56 -> 40 Hz at {CHANGE_S:g} s, 10 kHz, {DURATION_S:g} s, sensor noise "
+          f"{NOISE_STD_V:g} V, 1 V triangles, 10 ms blocks; runs through "
+          "nanopos_bringup.pipeline (the graph's lockstep semantics)")
     print("PI gains (chosen by --search, see the module docstring):")
     print("\n".join(_design_lines()))
-
-    fixed = {"PPF": ("ppf", ppf_tuning()),
-             "NF": ("notch", notch_tuning(notch.SEED001_NF_DESIGN))}
-    ours = {}
-    for name, (scheme, params) in fixed.items():
-        for f in TABLE2_HZ:
-            ours[name, f] = [tracking_errors(run_fixed(scheme, params, f, s), f) for s in seeds]
-    for f in TABLE2_HZ:
-        ours["truth", f] = [tracking_errors(run_anf_on_truth(notch.SEED001_ANF_DESIGN, f, s), f)
-                            for s in seeds]
-    main_key = ("algebraic", WINDOW_S, IDENTIFICATION_STD_V)
-    poedm_keys = [(estimator, window_s, IDENTIFICATION_STD_V) for estimator, window_s in
-                  itertools.product(trackers, (WINDOW_S, PAPER_WINDOW_S))]
-    poedm_keys.insert(2, ("algebraic", WINDOW_S, SMALL_IDENTIFICATION_STD_V))
-    identifications = {}
-    for key in poedm_keys:
-        estimator, window_s, std_v = key
-        for f in TABLE3_HZ if key == main_key else TABLE2_HZ:
-            rows = [run_poedm(f, s, window_s=window_s, estimator=estimator,
-                              identification_std_v=std_v) for s in seeds]
-            ours[(*key, f)] = [tracking_errors(r, f) for r, _ in rows]
-            identifications[(*key, f)] = [i for _, i in rows]
-
-    print(f"\nTable 2 (%), paper / ours. POEDM: fixed schedule, t_o = {WINDOW_S:g} s, "
-          "algebraic estimator")
-    print(f"{'Hz':>4} | {'PPF e_m':>13} {'PPF e_rms':>13} | {'NF e_m':>13} {'NF e_rms':>13} | "
-          f"{'POEDM e_m':>13} {'e_m-cl':>13} {'e_rms':>13}")
-    for f in TABLE2_HZ:
-        paper = PAPER_TABLE2[f]
-        cells = [(paper[0], _median(e.e_m for e in ours["PPF", f])),
-                 (paper[1], _median(e.e_rms for e in ours["PPF", f])),
-                 (paper[2], _median(e.e_m for e in ours["NF", f])),
-                 (paper[3], _median(e.e_rms for e in ours["NF", f])),
-                 (paper[4], _median(e.e_m for e in ours[(*main_key, f)])),
-                 (paper[5], _median(e.e_m_cl for e in ours[(*main_key, f)])),
-                 (paper[6], _median(e.e_rms for e in ours[(*main_key, f)]))]
-        print(f"{f:4g} | {_cell(*cells[0])} {_cell(*cells[1])} | {_cell(*cells[2])} "
-              f"{_cell(*cells[3])} | {_cell(*cells[4])} {_cell(*cells[5])} {_cell(*cells[6])}")
-
-    print("\nOurs only, e_m-cl / e_m from 2 s after the switch back / e_rms (%):")
-    print(f"{'variant':42s} | " + " | ".join(f"{f:>8g} Hz     " for f in TABLE2_HZ))
-    variants = [("ANF moved at the change (no ident.)", "truth")]
-    variants += [(f"POEDM {est}, t_o {window_s:g} s, r2 {std_v:g} V", (est, window_s, std_v))
-                 for est, window_s, std_v in poedm_keys]
-    for label, key in variants:
-        keys = [("truth", f) if key == "truth" else (*key, f) for f in TABLE2_HZ]
-        print(f"{label:42s} | " + " | ".join(
-            f"{_median(e.e_m_cl for e in ours[k]):5.1f}/"
-            f"{_median(e.e_m_settled for e in ours[k]):4.1f}/"
-            f"{_median(e.e_rms for e in ours[k]):5.1f}" for k in keys))
-    print("\nOurs only, over all runs of a variant: the estimate the decision was taken on, "
-          "tunings accepted, runs diverged, refusals")
-    for label, key in variants:
-        keys = [("truth", f) if key == "truth" else (*key, f) for f in TABLE2_HZ]
-        runs = len(keys) * args.seeds
-        diverged = sum(e.diverged for k in keys for e in ours[k])
-        if key == "truth":
-            print(f"  {label:42s} f1 40 (true)          diverged {diverged}/{runs}")
-            continue
-        found = [i for k in keys for i in identifications[k]]
-        estimates = [i.estimate_hz for i in found]
-        refusals = collections.Counter(_reason_kind(i.reason) for i in found if not i.accepted)
-        print(f"  {label:42s} f1 {min(estimates):4.1f}-{max(estimates):4.1f} Hz  accepted "
-              f"{sum(i.accepted for i in found)}/{runs}  diverged {diverged}/{runs}  "
-              + "; ".join(f"{n} x {why}" for why, n in refusals.items()))
-
-    print(f"\nTable 3 (s), paper / ours (fixed schedule, algebraic estimator, t_o = {WINDOW_S:g}"
-          " s). Ours: t_c0 none (the switch is at the change), actual t_c = the closed-loop time "
-          "before the switch, t_o0 = actual t_o = the window; 'identified' = first accepted "
-          "estimate within 5 % of 40 Hz, from the window's start (median)")
-    print(f"{'Hz':>4} | {'t_c0':>9} | {'actual t_c':>12} | {'t_o0':>12} | {'actual t_o':>12} | "
-          f"identified | f1 (Hz)")
-    for f in TABLE3_HZ:
-        paper = PAPER_TABLE3[f]
-        found = identifications[(*main_key, f)]
-        print(f"{f:4g} | {paper[0]:3g} /   - | {paper[1]:5.2f} /{CHANGE_S:5.2f} | "
-              f"{paper[2]:5.2f} /{WINDOW_S:5.2f} | {paper[3]:5.2f} /{WINDOW_S:5.2f} | "
-              f"{_median(i.identified_s for i in found):10.3f} | "
-              f"{_median(i.estimate_hz for i in found):.2f}")
-
-    print("\nPOEDM (ours) against PPF (ours):")
-    for metric in ("e_m", "e_rms"):
-        worse = [f for f in TABLE2_HZ
-                 if _median(getattr(e, metric) for e in ours[(*main_key, f)])
-                 > _median(getattr(e, metric) for e in ours["PPF", f])]
-        print(f"  POEDM's {metric} is above PPF's at "
-              f"{', '.join(f'{f:g}' for f in worse) or 'no'} Hz")
-    for label, attribute in (("e_m-cl", "e_m_cl"), ("e_m from 2 s after the switch back",
-                                                     "e_m_settled")):
-        worse = [f for f in TABLE2_HZ if _median(getattr(e, attribute)
-                                                 for e in ours[(*main_key, f)])
-                 > _median(e.e_m for e in ours["PPF", f])]
-        print(f"  POEDM's {label} is above PPF's e_m at "
-              f"{', '.join(f'{f:g}' for f in worse) or 'no'} Hz")
+    runs = run_all(seeds)
+    errors = print_tables(runs, seeds)
+    if not args.no_plots:
+        for path in plot_figures(runs, errors):
+            print(f"wrote {path.relative_to(ROOT)}")
     print(f"\n{time.time() - started:.0f} s")
     return 0
 

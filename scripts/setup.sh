@@ -61,10 +61,11 @@ if [ "$(cat "$ws/.nanopos-build" 2>/dev/null)" != "$build_hash" ] || [ ! -f "$ws
   echo "$build_hash" > "$ws/.nanopos-build"
 fi
 
-# The `nanopos` command: the bring-up CLI inside the sourced workspace.
+# The `nanopos` command: the bring-up CLI inside the sourced workspace (sourced once: a shell
+# that has sourced env.sh does not pay for it again on every call).
 cat > "$venv/bin/nanopos" <<WRAP
 #!/usr/bin/env bash
-source "$root/scripts/env.sh"
+[ -n "\${NANOPOS_ROOT:-}" ] || source "$root/scripts/env.sh"
 exec python -m nanopos_bringup.cli "\$@"
 WRAP
 chmod +x "$venv/bin/nanopos"

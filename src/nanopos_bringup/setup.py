@@ -19,6 +19,7 @@ setup(
     entry_points={
         'console_scripts': [
             'recorder = nanopos_bringup.recorder_node:main',
+            'bridge = nanopos_bringup.bridge_node:main',
             'container = nanopos_bringup.container:main',
             'nanopos = nanopos_bringup.cli:main',
         ],

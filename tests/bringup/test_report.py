@@ -2,8 +2,8 @@
 run of a two-mode plant (exact zero-order-hold response) driven by a 100 -> 3000 Hz chirp, with
 estimates, tunings (accepted and refused), a payload event and a supervisor mode switch whose
 values are known, so that every number the report states can be checked; a copy cut in the
-middle; bad inputs; chirp detection on analytic references; the figures' units and legends."""
-import argparse
+middle; bad inputs; the three forms of a recording's path (run folder, recording folder,
+.mcap file); chirp detection on analytic references; the figures' units and legends."""
 import math
 import pathlib
 
@@ -29,8 +29,8 @@ from std_msgs.msg import Header  # noqa: E402
 
 from nanopos_bringup import plots  # noqa: E402
 from nanopos_bringup.bag import BagWriter  # noqa: E402
-from nanopos_bringup.report import (add_report_command, detect_chirps,  # noqa: E402
-                                    make_report)
+from nanopos_bringup.cli import build_parser  # noqa: E402
+from nanopos_bringup.report import detect_chirps, make_report  # noqa: E402
 from nanopos_bringup.scenario import scenario_from_mapping  # noqa: E402
 
 TS_S = 1.0 / 30000.0
@@ -313,12 +313,6 @@ def test_truncated_recording_is_reported_up_to_where_it_ends(run, tmp_path):
     assert "x_traces" in report.figures
 
 
-def _parser():
-    parser = argparse.ArgumentParser(prog="nanopos")
-    add_report_command(parser.add_subparsers(dest="command", required=True))
-    return parser
-
-
 def _bag(folder: pathlib.Path, topics: dict) -> pathlib.Path:
     writer = BagWriter(folder)
     for topic, message in topics.items():
@@ -332,7 +326,8 @@ def _bag(folder: pathlib.Path, topics: dict) -> pathlib.Path:
     ("missing", "no such file or folder"),
     ("text", "not an MCAP file"),
     ("empty_file", "not an MCAP file (empty file)"),
-    ("no_mcap", "no .mcap file in the folder"),
+    ("no_mcap", "no .mcap file in the folder, nor a bag/ folder holding one"),
+    ("empty_bag", "/bag: no .mcap file in the folder"),
     ("no_messages", "no messages"),
     ("clock_only", "no sensor blocks"),
 ])
@@ -341,9 +336,10 @@ def test_bad_input_is_a_one_line_error(tmp_path, capsys, case, expected):
              "text": lambda: _text(tmp_path / "notes.mcap", "hello"),
              "empty_file": lambda: _text(tmp_path / "empty.mcap", ""),
              "no_mcap": lambda: _folder(tmp_path / "folder"),
+             "empty_bag": lambda: _folder(_folder(tmp_path / "run") / "bag").parent,
              "no_messages": lambda: _bag(tmp_path / "silent", {}),
              "clock_only": lambda: _bag(tmp_path / "clock", {"/clock": Clock()})}
-    args = _parser().parse_args(["report", str(paths[case]())])
+    args = build_parser().parse_args(["report", str(paths[case]())])
     assert args.func(args) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: report: ") and expected in err and err.count("\n") == 1
@@ -364,13 +360,37 @@ def test_cli_reports_a_recording_folder_into_out(run, tmp_path, capsys):
     r, u, y = run["signals"]
     bag_dir = tmp_path / "recording"
     _write_recording(bag_dir, r, u, y, blocks=20)
-    args = _parser().parse_args(["report", str(bag_dir), "--out", str(tmp_path / "out")])
+    args = build_parser().parse_args(["report", str(bag_dir), "--out", str(tmp_path / "out")])
     assert args.func(args) == 0
     out = capsys.readouterr().out
     assert "report: reading" in out and str(tmp_path / "out" / "report.md") in out
     text = (tmp_path / "out" / "report.md").read_text()
     assert "scenario: not identified" in text and "## Node parameters" not in text
     assert "20 blocks of 30 samples" in text
+
+
+@pytest.fixture(scope="module")
+def short_run(run, tmp_path_factory):
+    """A run folder of 20 blocks (no chirp) with the node parameters of ``run``."""
+    run_dir = tmp_path_factory.mktemp("forms") / "short"
+    r, u, y = run["signals"]
+    _write_recording(run_dir / "bag", r, u, y, blocks=20)
+    (run_dir / "params").symlink_to(run["dir"] / "params")
+    return run_dir
+
+
+@pytest.mark.parametrize("form", ["run folder", "recording folder", "mcap file"])
+def test_cli_takes_the_run_folder_the_recording_folder_or_the_file(short_run, tmp_path,
+                                                                   capsys, form):
+    """Each form names the same recording, and the same run folder (its parameters)."""
+    path = {"run folder": short_run, "recording folder": short_run / "bag",
+            "mcap file": short_run / "bag" / "bag.mcap"}[form]
+    args = build_parser().parse_args(["report", str(path), "--out", str(tmp_path)])
+    assert args.func(args) == 0
+    assert f"report: reading {short_run / 'bag' / 'bag.mcap'}" in capsys.readouterr().out
+    text = (tmp_path / "report.md").read_text()
+    assert "# Run report: short" in text and "20 blocks of 30 samples" in text
+    assert "`x.rig.yaml`:" in text
 
 
 @pytest.mark.parametrize("reference", [

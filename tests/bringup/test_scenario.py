@@ -5,7 +5,7 @@ import pytest
 import yaml
 
 from nanopos_bringup.scenario import load_scenario, scenario_from_mapping
-from nanopos_plant.presets import config_dir
+from nanopos_common.paths import config_dir
 
 SCENARIOS = sorted((pathlib.Path(__file__).resolve().parents[2] / "config" /
                     "scenarios").glob("*.yaml"))
@@ -40,19 +40,20 @@ def test_default_scenario_parameters():
     (lambda d: d["axes"].update({"1x": {}}), "axes.1x"),
     (lambda d: d["axes"]["x"].update(oracle={}), "axes.x.oracle"),
     (lambda d: d["axes"]["x"]["rig"].update(sample_rate=3), "axes.x.rig.sample_rate"),
-    (lambda d: d["axes"]["x"]["rig"].update(sample_rate_hz=-3.0), "sample_rate_hz"),
-    (lambda d: d["axes"]["x"]["rig"].update(block_size=0), "block_size"),
+    (lambda d: d["axes"]["x"]["rig"].update(sample_rate_hz=-3.0), "axes.x.rig.sample_rate_hz"),
+    (lambda d: d["axes"]["x"]["rig"].update(block_size=0), "axes.x.rig.block_size"),
     (lambda d: d["axes"]["x"]["rig"].update(daq={"dac_bitz": 3}), "axes.x.rig.daq.dac_bitz"),
-    (lambda d: d["axes"]["x"]["rig"].update(daq={"adc_bits": 64}), "adc_bits"),
+    (lambda d: d["axes"]["x"]["rig"].update(daq={"adc_bits": 64}),
+     "axes.x.rig.daq.adc_bits"),
     (lambda d: d["axes"]["x"]["rig"].update(plant=[{"frequency_hz": 1, "zeta": 2,
-                                                    "sigma": 1}]), "zeta"),
+                                                    "sigma": 1}]), "axes.x.rig.plant[1].zeta"),
     (lambda d: d["axes"]["x"]["rig"].update(plant=[{"freq": 1}]), "axes.x.rig.plant[1].freq"),
     (lambda d: d["axes"]["x"]["rig"].update(plant=5), "plant"),
     (lambda d: d["axes"]["x"]["rig"].update(reference={"kind": "step", "amp": 1}), "amp"),
     (lambda d: d["axes"]["x"]["rig"].update(events=[{"time_s": 0.1, "mass": 1}]), "mass"),
     (lambda d: d["axes"]["x"]["rig"].update(tuning=[1, 2]), "tuning"),
-    (lambda d: d["axes"]["x"]["rig"].update(tuning={"k_p": 1.0}), "tuning"),
-    (lambda d: d["axes"]["x"]["rig"].update(scheme="magic"), "scheme"),
+    (lambda d: d["axes"]["x"]["rig"].update(tuning={"k_p": 1.0}), "axes.x.rig.tuning"),
+    (lambda d: d["axes"]["x"]["rig"].update(scheme="magic"), "axes.x.rig.scheme"),
 ])
 def test_bad_scenario_names_the_key(mutate, key):
     data = _base()
@@ -60,6 +61,60 @@ def test_bad_scenario_names_the_key(mutate, key):
     with pytest.raises(ValueError) as err:
         scenario_from_mapping(data)
     assert key in str(err.value) and "\n" not in str(err.value)
+
+
+def _axis(**sections):
+    return {"duration_s": 0.1, "axes": {"x": {"rig": {"plant": "seed000_x"}, **sections}}}
+
+
+@pytest.mark.parametrize("data, message", [
+    # validated before the preset tuning, which would otherwise complain of its sample time
+    (_axis(rig={"plant": "seed000_x", "sample_rate_hz": -30000, "scheme": "irc",
+                "tuning": {"tune_for": "seed000_x"}}),
+     "axes.x.rig.sample_rate_hz: must be >= 1000 and <= 1e+06, got -30000"),
+    (_axis(rig={"block_size": 0}), "axes.x.rig.block_size: must be an integer in 1..100000, "
+                                   "got 0"),
+    (_axis(rig={"daq": {"dac_bits": 40}}), "axes.x.rig.daq.dac_bits: must be an integer in "
+                                           "0..32, got 40"),
+    (_axis(rig={"daq": {"dac_min_v": 5.0, "dac_max_v": -5.0}}),
+     "axes.x.rig.daq.dac_min_v/dac_max_v: must have min < max, got [5.0, -5.0]"),
+    (_axis(rig={"daq": {"anti_aliasing_cutoff_hz": 20000.0}}),
+     "axes.x.rig.daq.anti_aliasing_cutoff_hz: must be below the Nyquist frequency 15000 Hz, "
+     "got 20000.0"),
+    (_axis(rig={"plant": [{"frequency_hz": 500, "zeta": 0.01, "sigma": 2000},
+                          {"frequency_hz": 900, "zeta": 2, "sigma": 2000}]}),
+     "axes.x.rig.plant[2].zeta: must be > 0 and < 1, got 2"),
+    (_axis(rig={"plant": [{"frequency_hz": 500, "sigma": 2000}]}),
+     "axes.x.rig.plant[1].zeta: must be a finite number, got None"),
+    (_axis(rig={"plant": "seed000_x", "identification_std_v": -1}),
+     "axes.x.rig.identification_std_v: must be >= 0, got -1"),
+    (_axis(rig={"plant": "seed000_x", "scheme": "irc", "tuning": {"tune_for": "nope"}}),
+     "axes.x.rig.tuning.tune_for: plant preset 'nope' not found"),
+    (_axis(estimator={"method": "kalman"}),
+     "axes.x.estimator.method: must be one of algebraic, delta_rls, ff_rls, rls, vff_rls, "
+     "got 'kalman'"),
+    (_axis(controller={"max_zeta": 1.5}),
+     "axes.x.controller.max_zeta: must be > 0 and < 1, got 1.5"),
+    (_axis(controller={"min_frequency_hz": 900.0, "max_frequency_hz": 800.0}),
+     "axes.x.controller.min_frequency_hz/max_frequency_hz: must have low < high, "
+     "got [900.0, 800.0]"),
+    (_axis(supervisor={"observer_weight": 2.0}),
+     "axes.x.supervisor.observer_weight: must be > 0 and <= 1, got 2.0"),
+])
+def test_errors_name_the_key_where_the_scenario_wrote_it(data, message):
+    with pytest.raises(ValueError) as err:
+        scenario_from_mapping(data)
+    assert str(err.value).startswith(message)
+    assert "rig parameter" not in str(err.value) and "\n" not in str(err.value)
+
+
+def test_nodes_take_the_rig_values_they_share():
+    data = _axis(rig={"plant": "seed000_x", "sample_rate_hz": 50000,
+                      "daq": {"dac_min_v": -5, "dac_max_v": 5}},
+                 controller={}, estimator={})
+    nodes = {n.name: n.parameters for n in scenario_from_mapping(data).nodes}
+    assert nodes["controller"]["sample_rate_hz"] == nodes["estimator"]["sample_rate_hz"] == 50000.0
+    assert (nodes["controller"]["dac_min_v"], nodes["controller"]["dac_max_v"]) == (-5.0, 5.0)
 
 
 @pytest.mark.parametrize("text, why", [("", "empty"), ("axes: [1, 2", "invalid YAML"),
@@ -96,3 +151,15 @@ def test_without_recording_waits_for_one_sensor_reader_fewer():
         assert not stripped.record
         assert [n.parameters for n in stripped.nodes] == [n.parameters for n in expected.nodes]
         assert stripped.rigs == expected.rigs
+
+
+def test_poedm_threshold_must_match_the_vff_rls_floor():
+    """Algorithm 1's L_o0 follows the tracker's lambda floor: derived when not given, an
+    unequal pair refused in one line naming the supervisor's key."""
+    axis = {"rig": {}, "estimator": {"method": "vff_rls"}, "supervisor": {}}
+    scenario = scenario_from_mapping({"axes": {"x": axis}})
+    supervisor = next(n for n in scenario.nodes if n.name == "supervisor")
+    assert supervisor.parameters["lambda_min"] == 0.99
+    axis["supervisor"] = {"lambda_min": 0.98}
+    with pytest.raises(ValueError, match=r"^axes\.x\.supervisor: .*lambda_min.*0\.98"):
+        scenario_from_mapping({"axes": {"x": axis}})

@@ -66,5 +66,31 @@ def test_bad_controller_parameters(values, key):
     assert key in str(err.value) and "\n" not in str(err.value)
 
 
+@pytest.mark.parametrize("values, message", [
+    ({"max_zeta": 1.0}, "controller parameter max_zeta: must be > 0 and < 1, got 1.0"),
+    ({"min_frequency_hz": 900.0, "max_frequency_hz": 800.0},
+     "controller parameter min_frequency_hz/max_frequency_hz: must have low < high, "
+     "got [900.0, 800.0]"),
+    ({"anti_aliasing_cutoff_hz": 20000.0}, "controller parameter anti_aliasing_cutoff_hz: must "
+                                           "be below the Nyquist frequency 15000 Hz, got 20000.0"),
+])
+def test_controller_messages_name_the_key_and_the_value(values, message):
+    with pytest.raises(ValueError) as err:
+        controller_settings(values)
+    assert str(err.value) == message
+
+
+def test_rig_context_from_rig_parameters():
+    assert RigContext.from_rig({}) == RigContext()
+    rig = RigContext.from_rig({"sample_rate_hz": 50000, "dac_min_v": -5.0, "dac_max_v": 5.0,
+                               "reconstruction_cutoff_hz": 800.0, "block_size": 30})
+    assert rig == RigContext(sample_time_s=2e-5, dac_min_v=-5.0, dac_max_v=5.0,
+                             reconstruction_cutoff_hz=800.0)
+    # the controller's parameters carry the rig's and its own margin and beta_K
+    settings = controller_settings({"min_modulus_margin": 0.2, "beta_k_v": 1.5,
+                                    "dac_max_v": 8.0})
+    assert settings.rig == RigContext(dac_max_v=8.0, min_modulus_margin=0.2, beta_k_v=1.5)
+
+
 def test_bounds_object_reports_reason():
     assert EstimateBounds().check(W_X, 0.011, 3200.0) == ""

@@ -13,8 +13,9 @@ import math
 import numpy as np
 import pytest
 
-from nanopos_estimator.algebraic import (VARIANTS, AlgebraicEstimator, estimate_parameters,
-                                         make_settings)
+from nanopos_estimator.algebraic import (MAX_WINDOW_SAMPLES, VARIANTS, AlgebraicEstimator,
+                                         _window_moments, convergence_trace,
+                                         estimate_parameters, make_settings)
 from nanopos_plant.daq import Converter, DaqChain
 from nanopos_plant.modal import ModalPlant, payload_scaled
 from nanopos_plant.payload import SetModeEvent
@@ -97,7 +98,9 @@ def test_unknown_setting_is_refused_by_name():
     ("tolerance", -1e-3), ("tolerance", math.inf), ("reset_time_s", 0.0),
     ("max_misfit", 0.0), ("min_excitation", -1.0), ("zeta_tolerance", "0.1"),
     ("integration_order", 5), ("integration_order", 3.0), ("integration", "euler"),
-    ("input_hold", "zoh"), ("variant", "best"),
+    ("input_hold", "zoh"), ("variant", "best"), ("convergence", "moving"),
+    ("window_samples", 1), ("window_samples", MAX_WINDOW_SAMPLES + 1), ("window_samples", 12.0),
+    ("window_samples", True),
 ])
 def test_invalid_setting_value_is_refused_with_key_and_value(key, value):
     with pytest.raises(ValueError) as info:
@@ -126,7 +129,11 @@ def test_variants_are_selectable_and_overridable():
     assert refined.variant == "refined" and refined.reset_time_s == 0.015
     assert make_settings(variant="paper", integration="adams_moulton").integration == \
         "adams_moulton"
-    assert set(VARIANTS) == {"refined", "paper"}
+    assert set(VARIANTS) == {"refined", "paper", "fast"}
+    assert refined.convergence == paper.convergence == "ewma"
+    fast = make_settings(variant="fast")
+    assert (fast.convergence, fast.window_samples) == ("moving_window", 11)
+    assert make_settings(convergence="moving_window", window_samples=20).window_samples == 20
 
 
 def test_non_finite_input_reinitiates_and_never_yields_non_finite_estimates():
@@ -320,3 +327,129 @@ def test_estimates_track_a_payload_change():
     err = errors_percent(after, new)
     assert err[:, 0].mean() < 0.5 and err[:, 1].mean() < 1.5 and err[:, 0].max() < 3.0
     assert after[0].time_s < 0.1 + 0.016
+
+
+# --- the moving-window criterion of ref. [17] and the fast variant -------------------------
+
+def test_window_moments_equal_numpy_on_a_stationary_sequence():
+    """The kernel's two-pass window statistics against numpy's mean and std (ddof = 0)."""
+    rng = np.random.default_rng(7)
+    values = 0.15 * (1.0 + 1e-3 * rng.standard_normal(64))   # omega_n in per-sample units
+    for count in (1, 2, 11, 64):
+        mean, variance = _window_moments(values, count)
+        assert mean == pytest.approx(np.mean(values[:count]), rel=1e-15)
+        assert math.sqrt(variance) == pytest.approx(np.std(values[:count]), rel=1e-9, abs=1e-18)
+
+
+def test_moving_window_criterion_is_the_window_mean_and_std_of_eq_11():
+    """Eq. 14 under ``convergence="moving_window"``: at every sample of a window kept open,
+    Z and S are numpy's mean and std of the last W raw estimates of eq. 11 (the circular
+    buffer wraps many times), and nothing is reported before the buffer is full."""
+    width = 12
+    u, y, _ = record("seed000_x", STEP, 0.02, 60.0, 0, 0.05)
+    trace = convergence_trace(u, y, SAMPLE_TIME_S, convergence="moving_window",
+                              window_samples=width, tolerance=1e-12, reset_time_s=0.03)
+    solvable = np.nonzero(np.isfinite(trace.omega_n_rad_s))[0]
+    assert len(solvable) > 20 * width and np.all(np.diff(solvable) == 1)
+    raw = trace.omega_n_rad_s[solvable]
+    for j, k in enumerate(solvable):
+        if j + 1 < width:
+            assert math.isnan(trace.ratio[k]) and math.isnan(trace.centre_omega_n_rad_s[k])
+            continue
+        last = raw[j + 1 - width:j + 1]
+        assert trace.centre_omega_n_rad_s[k] == pytest.approx(last.mean(), rel=1e-12)
+        assert trace.ratio[k] == pytest.approx(last.std() / abs(last.mean()), rel=1e-6)
+
+
+def test_ewma_criterion_trace_follows_eqs_12_and_13():
+    """The trace of the default criterion is eqs. 12-13 run on the raw estimates of eq. 11,
+    with Z(1) = X(1), S(1) = X(1)."""
+    u, y, _ = record("seed000_x", STEP, 0.01, 60.0, 0, 0.05)
+    trace = convergence_trace(u, y, SAMPLE_TIME_S, tolerance=1e-12, reset_time_s=0.03)
+    lambda_1, lambda_2 = VARIANTS["refined"]["ewma_weight"], VARIANTS["refined"]["ewmstd_weight"]
+    solvable = np.nonzero(np.isfinite(trace.omega_n_rad_s))[0]
+    z = s2 = None
+    for k in solvable:
+        x = trace.omega_n_rad_s[k]
+        if z is None:
+            z, s2 = x, x * x
+        else:
+            z = lambda_1 * x + (1.0 - lambda_1) * z
+            s2 = lambda_2 * (x - z) ** 2 + (1.0 - lambda_2) * s2
+        assert trace.centre_omega_n_rad_s[k] == pytest.approx(z, rel=1e-9)
+        assert trace.ratio[k] == pytest.approx(math.sqrt(s2) / abs(z), rel=1e-9)
+
+
+def test_trace_gives_the_estimates_of_update():
+    u, y, _ = record("seed000_x", STEP, 0.05, 60.0, 1, 0.05)
+    for settings in ({}, {"variant": "fast"}):
+        traced = convergence_trace(u, y, SAMPLE_TIME_S, **settings).estimates
+        assert traced == estimate_parameters(u, y, SAMPLE_TIME_S, **settings)
+
+
+def test_moving_window_block_size_does_not_change_the_estimates():
+    u, y, _ = record("seed000_x", STEP, 0.1, 60.0, 0, 0.05)
+    settings = dict(convergence="moving_window", window_samples=16)
+    whole = estimate_parameters(u, y, SAMPLE_TIME_S, **settings)
+    assert len(whole) >= 5
+    for block in (1, 7, 300):
+        estimator = AlgebraicEstimator(SAMPLE_TIME_S, **settings)
+        split = []
+        for k in range(0, len(u), block):
+            split += estimator.update(u[k:k + block], y[k:k + block])
+        assert split == whole
+
+
+def test_moving_window_must_fill_within_the_reset_time():
+    with pytest.raises(ValueError, match="window_samples=500") as info:
+        AlgebraicEstimator(SAMPLE_TIME_S, convergence="moving_window", window_samples=500,
+                           reset_time_s=0.015)
+    assert "\n" not in str(info.value)
+    AlgebraicEstimator(SAMPLE_TIME_S, window_samples=500)   # unused by the EWMA criterion
+
+
+def test_moving_window_converges_on_a_step_and_waits_for_a_full_window():
+    """Ref. [17]'s criterion with our filters and checks: accurate on the 60 dB step, no window
+    accepted before it holds W estimates, nothing accepted without excitation."""
+    width = VARIANTS["refined"]["window_samples"]
+    rows, times = [], []
+    for seed in SEEDS:
+        u, y, plant = record("seed000_x", STEP, 0.5, 60.0, seed, 0.05)
+        estimates = estimate_parameters(u, y, SAMPLE_TIME_S, convergence="moving_window")
+        early = accepted(estimates, 0.0, 0.05)
+        assert len(early) >= 8, seed
+        assert accepted(estimates, 0.05, 0.5) == [], seed
+        rows.append(errors_percent(early, plant.modes[0]))
+        times += [e.operation_time_s for e in early]
+    err = np.vstack(rows)
+    print(f"\nmoving window W={width}, step 60 dB: {len(err)} estimates, |error| mean omega_n "
+          f"{err[:, 0].mean():.3f} % sigma {err[:, 1].mean():.3f} % zeta {err[:, 2].mean():.1f} %,"
+          f" operation time {np.mean(times) * 1e3:.2f} ms")
+    # The first of W estimates comes at the third sample of a window (eq. 10 solvable).
+    assert min(times) >= (width + 2) * SAMPLE_TIME_S - 1e-12
+    assert err[:, 0].mean() <= 0.3 and err[:, 1].mean() <= 1.0 and err[:, 0].max() <= 3.0
+
+
+def test_fast_variant_estimates_within_one_period():
+    """The ``fast`` variant (scripts/reproduce_seed000_pareto.py): mean operation time on the
+    60 dB step within one period of mode 1, omega_n still within 0.2 % on average, and none
+    of the safety it trades away: no estimate without excitation, none far off."""
+    mode = load_plant("seed000_x").modes[0]
+    period_s = 2.0 * math.pi / mode.omega_n_rad_s
+    rows, times = [], []
+    for seed in SEEDS:
+        u, y, plant = record("seed000_x", STEP, 0.5, 60.0, seed, 0.05)
+        estimates = estimate_parameters(u, y, SAMPLE_TIME_S, variant="fast")
+        early = accepted(estimates, 0.0, 0.05)
+        assert len(early) >= 6, seed
+        assert accepted(estimates, 0.05, 0.5) == [], seed
+        rows.append(errors_percent(early, plant.modes[0]))
+        times += [e.operation_time_s for e in early]
+    err = np.vstack(rows)
+    print(f"\nfast, step 60 dB: {len(err)} estimates, |error| mean omega_n {err[:, 0].mean():.3f}"
+          f" % sigma {err[:, 1].mean():.3f} % zeta {err[:, 2].mean():.1f} %, operation time "
+          f"{np.mean(times) * 1e3:.3f} ms (one period {period_s * 1e3:.3f} ms)")
+    assert np.mean(times) <= period_s
+    assert err[:, 0].mean() <= 0.2 and err[:, 1].mean() <= 1.0 and err[:, 0].max() <= 3.0
+    u, y, _ = record("seed000_x", STEP, 0.5, None)
+    assert accepted(estimate_parameters(u, y, SAMPLE_TIME_S, variant="fast"), 0.05, 0.5) == []

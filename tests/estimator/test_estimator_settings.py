@@ -26,3 +26,15 @@ def test_bad_estimator_parameters(values, key):
     with pytest.raises(ValueError) as err:
         estimator_settings(values)
     assert key in str(err.value) and "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("values, message", [
+    ({"sample_rate_hz": 0.0}, "estimator parameter sample_rate_hz: must be > 0, got 0.0"),
+    ({"method": "kalman"}, "estimator parameter method: must be one of algebraic, delta_rls, "
+                           "ff_rls, rls, vff_rls, got 'kalman'"),
+    ({"gain": 1.0}, "estimator parameter gain: unknown parameter"),
+])
+def test_messages_name_the_key_and_the_value(values, message):
+    with pytest.raises(ValueError) as err:
+        estimator_settings(values)
+    assert str(err.value) == message

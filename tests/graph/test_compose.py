@@ -16,7 +16,7 @@ from nanopos_bringup.bag import BagReader
 from nanopos_bringup.launch import executable_path, launch
 from nanopos_bringup.pipeline import run_pipeline
 from nanopos_bringup.scenario import load_scenario, scenario_from_mapping
-from nanopos_plant.presets import config_dir
+from nanopos_common.paths import config_dir
 
 pytestmark = [pytest.mark.graph, pytest.mark.timeout(240)]
 _MALFORMED = str(pathlib.Path(__file__).resolve())     # not a parameters file
@@ -85,7 +85,7 @@ def _wait_for_text(path: pathlib.Path, text: str, proc, timeout_s: float = 60.0)
 
 def test_composed_nodes_keep_their_names_and_parameters(processes, tmp_path):
     run_dir = tmp_path / "run"
-    launch_proc = processes.nanopos("launch", "default", "--compose", "--duration", "60",
+    launch_proc = processes.nanopos("launch", "default", "--duration", "60",
                                     "--record", str(run_dir))
     _wait_for_text(run_dir / "logs" / "x.container.log", "progress: block", launch_proc)
     listed = subprocess.run([sys.executable, "-m", "nanopos_bringup.cli", "node", "list"],

@@ -1,8 +1,10 @@
 """Faults survived, shown from the recording: a lockstep peer killed with SIGKILL and
-restarted, the launch stopped with SIGINT or SIGTERM (every node exits 0, the recording is
-finished, and what each publisher says it published was recorded), the recorder killed with
-SIGKILL (the file is readable up to its last complete chunk)."""
+restarted, the launch stopped with SIGINT or SIGTERM, composed and as processes (every node
+exits 0 within the grace period, the recording is finished, and what each publisher says it
+published was recorded), the recorder killed with SIGKILL (the file is readable up to its
+last complete chunk). Killing one node needs a process per node: ``--processes``."""
 import os
+import re
 import signal
 import time
 
@@ -10,18 +12,31 @@ import pytest
 import yaml
 
 from nanopos_bringup.bag import BagReader
+from nanopos_bringup.launch import STOP_GRACE_S    # SIGINT to every node exited
 
 pytestmark = [pytest.mark.graph, pytest.mark.timeout(240)]
 
-STOP_BOUND_S = 15.0   # SIGINT to every node exited, recording closed
 
 
-def _wait_for(path, text, proc=None, timeout_s=60.0):
+def _wait_for(path, text, proc=None, timeout_s=180.0):   # a cold start compiles for a minute
     deadline = time.monotonic() + timeout_s
     while text not in (path.read_text() if path.exists() else ""):
         assert time.monotonic() < deadline, f"{text!r} not in {path}"
         assert proc is None or proc.poll() is None, path.read_text()
         time.sleep(0.1)
+
+
+def _wait_for_block(path, block, proc, timeout_s=300.0):
+    """Until the rig's progress line reports ``block`` blocks or more (however fast the
+    machine runs)."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        text = path.read_text() if path.exists() else ""
+        done = [int(m) for m in re.findall(r"progress: block (\d+)", text)]
+        if done and max(done) >= block:
+            return
+        assert time.monotonic() < deadline and proc.poll() is None, text[-2000:]
+        time.sleep(0.2)
 
 
 def _final_counts(bag_dir):
@@ -47,18 +62,21 @@ def _long_scenario(tmp_path, pacing="lockstep"):
     return path
 
 
+@pytest.mark.parametrize("graph", ["composed", "processes"])
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
-def test_stopping_the_launch_finishes_the_recording(processes, tmp_path, signum):
+def test_stopping_the_launch_finishes_the_recording(processes, tmp_path, signum, graph):
     run_dir = tmp_path / "run"
-    proc = processes.nanopos("launch", str(_long_scenario(tmp_path)), "--record", str(run_dir))
-    _wait_for(run_dir / "logs" / "x.rig.log", "progress: block", proc)
+    proc = processes.nanopos("launch", str(_long_scenario(tmp_path)), "--record", str(run_dir),
+                             *(["--processes"] if graph == "processes" else []))
+    rig_log = "x.rig.log" if graph == "processes" else "x.container.log"
+    _wait_for(run_dir / "logs" / rig_log, "progress: block", proc)
     time.sleep(3.0)
     start = time.monotonic()
     proc.send_signal(signum)
     out, _ = proc.communicate(timeout=60)
     stop_s = time.monotonic() - start
     assert proc.returncode == 0, out
-    assert stop_s < STOP_BOUND_S
+    assert stop_s < STOP_GRACE_S, f"stopping took {stop_s:.1f} s"
     for log in (run_dir / "logs").glob("*.log"):
         assert "Traceback" not in log.read_text(), log
     assert "exited" not in out      # the summary lists a node only when it exited non-zero
@@ -85,7 +103,8 @@ def test_killed_estimator_is_timed_out_and_resumes_when_restarted(processes, tmp
     data["axes"]["x"]["rig"]["lockstep_timeout_s"] = 1.0
     scenario_path.write_text(yaml.safe_dump(data))
     run_dir = tmp_path / "run"
-    launch = processes.nanopos("launch", str(scenario_path), "--record", str(run_dir))
+    launch = processes.nanopos("launch", str(scenario_path), "--record", str(run_dir),
+                               "--processes")
     rig_log = run_dir / "logs" / "x.rig.log"
     _wait_for(rig_log, "progress: block", launch)
     _wait_for(run_dir / "logs" / "x.estimator.log", "", launch)
@@ -143,8 +162,8 @@ def _pid_of(run_dir, label):
 def test_recorder_killed_leaves_a_readable_file(processes, tmp_path):
     run_dir = tmp_path / "run"
     launch = processes.nanopos("launch", str(_long_scenario(tmp_path, "realtime")),
-                               "--record", str(run_dir))
-    _wait_for(run_dir / "logs" / "x.rig.log", "progress: block 3", launch, timeout_s=90)
+                               "--record", str(run_dir), "--processes")
+    _wait_for_block(run_dir / "logs" / "x.rig.log", 1000, launch)
     os.kill(_pid_of(run_dir, "recorder"), signal.SIGKILL)
     time.sleep(0.5)
     launch.send_signal(signal.SIGINT)

@@ -1,6 +1,7 @@
 """Replay: a recorded run's sensor blocks replayed in lockstep into a fresh estimator give the
 recorded estimates field by field; timed replay follows the recording's clock; a recording
-cut short replays as far as it goes."""
+cut short replays as far as it goes; the run folder, the recording folder and the .mcap file
+all name the same recording."""
 import math
 import os
 import subprocess
@@ -38,8 +39,34 @@ def _wait_for(path, text, proc, timeout_s=60):
         time.sleep(0.1)
 
 
+# Asks a reader's ~/endpoints_matched whether it has matched a publisher, until it has.
+_UNTIL_MATCHED = """
+import sys, time
+import rclpy
+from nanopos_interfaces.srv import EndpointsMatched
+reader, topic, publisher = sys.argv[1:]
+rclpy.init()
+node = rclpy.create_node("replay_test_match_probe")
+client = node.create_client(EndpointsMatched, reader + "/endpoints_matched")
+deadline = time.monotonic() + 60
+while client.wait_for_service(timeout_sec=5) and time.monotonic() < deadline:
+    future = client.call_async(EndpointsMatched.Request(topics=[topic], publishers=[publisher]))
+    rclpy.spin_until_future_complete(node, future, timeout_sec=5)
+    if future.result() is not None and future.result().ready:
+        sys.exit(0)
+    time.sleep(0.1)
+sys.exit(f"{reader} did not match {publisher} on {topic}")
+"""
+
+
+def _wait_until_matched(processes, python, reader: str, topic: str, publisher: str):
+    done = subprocess.run([python, "-c", _UNTIL_MATCHED, reader, topic, publisher],
+                          env=processes.env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+
+
 def test_lockstep_replay_into_a_fresh_estimator_reproduces_the_estimates(
-        recorded, processes, tmp_path):
+        recorded, processes, python, tmp_path):
     out_bag = tmp_path / "again"
     recorder_log = tmp_path / "recorder.log"
     recorder = processes.node(
@@ -49,6 +76,8 @@ def test_lockstep_replay_into_a_fresh_estimator_reproduces_the_estimates(
     _wait_for(recorder_log, "recording 1 topics", recorder)
     estimator = processes.node("nanopos_estimator", "estimator", "-r", "__ns:=/x",
                                "--params-file", str(recorded / "params" / "x.estimator.yaml"))
+    # the estimate of block 0 goes out as soon as the replay starts: the recorder must hear it
+    _wait_until_matched(processes, python, "/recorder", "/x/estimate", "/x/estimator")
     replay = processes.nanopos("replay", str(recorded / "bag"), "--topics", "/x/sensor",
                                "--lockstep", "estimator")
     out, _ = replay.communicate(timeout=120)
@@ -92,13 +121,32 @@ def test_replay_of_a_truncated_recording_says_so(recorded, processes, tmp_path):
     assert "recording ends early" in out and "replay finished" in out
 
 
-def test_replay_rejects_bad_options(processes, recorded):
+def test_replay_rejects_bad_options(processes, recorded, tmp_path):
     proc = processes.nanopos("replay", str(recorded / "bag"), "--rate", "0")
     out, _ = proc.communicate(timeout=60)
     assert proc.returncode == 2 and "--rate must be > 0" in out
     proc = processes.nanopos("replay", "/no/such/recording")
     out, _ = proc.communicate(timeout=60)
     assert proc.returncode == 2 and "no such file" in out
+    proc = processes.nanopos("replay", str(tmp_path))
+    out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 2
+    assert out.strip() == (f"error: recording {tmp_path}: no .mcap file in the folder, nor a "
+                           "bag/ folder holding one")
+
+
+@pytest.mark.parametrize("form", ["run folder", "recording folder", "mcap file"])
+def test_replay_takes_the_run_folder_the_recording_folder_or_the_file(recorded, processes,
+                                                                      form):
+    mcap = next((recorded / "bag").glob("*.mcap"))
+    path = {"run folder": recorded, "recording folder": recorded / "bag", "mcap file": mcap}
+    replay = processes.nanopos("replay", str(path[form]), "--topics", "/x/truth",
+                               "--rate", "20")
+    out, _ = replay.communicate(timeout=120)
+    assert replay.returncode == 0, out
+    truths = sum(1 for _ in BagReader(mcap).messages(["/x/truth"]))
+    assert f"replaying {truths} messages from {mcap}" in out
+    assert f"replay finished: {truths} messages" in out
 
 
 def test_remap_and_start_offset(recorded, processes, python):

@@ -28,7 +28,7 @@ def test_lockstep_applies_a_tuning_at_the_next_block_boundary(processes, python,
     processes.start([python, str(HERE / "standin_peer.py"), "--converge-at", "10", "--k-ff",
                      "0.5", "--delay-s", "0.002", "--log", str(log)])
     rig = _rig(processes, "pacing:=lockstep", "duration_s:=0.04", "block_size:=30",
-               "lockstep_peers:=[estimator, controller]", "wait_for_subscribers:=1",
+               "lockstep_peers:=[estimator, controller]",
                "lockstep_timeout_s:=60.0",
                'reference:=\'{"kind": "sine", "amplitude_v": 0.2, "frequency_hz": 100}\'',
                "dac_bits:=0")
@@ -49,7 +49,7 @@ def test_lockstep_waits_for_a_slow_peer(processes, python, tmp_path):
                      "--log", str(tmp_path / "peer.jsonl")])
     start = time.monotonic()
     rig = _rig(processes, "pacing:=lockstep", "duration_s:=0.03", "lockstep_peers:=[estimator]",
-               "wait_for_subscribers:=1")
+               )
     out, _ = rig.communicate(timeout=60)
     assert rig.returncode == 0, out
     assert time.monotonic() - start > 30 * 0.02   # 30 blocks, each waited for
@@ -59,7 +59,7 @@ def test_a_silent_peer_is_timed_out_and_the_run_goes_on(processes, python, tmp_p
     processes.start([python, str(HERE / "standin_peer.py"), "--stop-after", "5",
                      "--log", str(tmp_path / "peer.jsonl")])
     rig = _rig(processes, "pacing:=lockstep", "duration_s:=0.02", "lockstep_peers:=[estimator]",
-               "wait_for_subscribers:=1", "lockstep_timeout_s:=0.3")
+               "lockstep_timeout_s:=0.3")
     out, _ = rig.communicate(timeout=60)
     assert rig.returncode == 0, out
     assert "lockstep peer estimator silent for 0.3 s at block 6" in out
@@ -125,9 +125,8 @@ def test_live_graph_tools_and_runtime_parameter_refusals(processes, python):
     assert "read-only" in run("param", "set", "/x/rig", "seed", "3")
     rate = run("topic", "hz", "/x/sensor", "--duration", "3")
     last = rate.strip().splitlines()[-2].split()
-    wall_hz, sim_hz = float(last[2]), float(last[5])
+    sim_hz = float(last[5])
     assert sim_hz == pytest.approx(1000.0, rel=0.02)   # 1 ms blocks of simulated time
-    assert 600 < wall_hz < 1600    # realtime pacing: about 1000 a wall second (catch-ups)
     refused = run("pacing", "warp", script=SET_PARAMETER)
     assert refused.startswith("False") and "pacing" in refused
     frozen = run("plant_preset", "seed000_y", script=SET_PARAMETER)

@@ -24,7 +24,7 @@ from mcap_ros2.decoder import DecoderFactory
 from .msgdefs import full_definition, starts_with_stamp
 
 __all__ = ["BagWriter", "TopicInfo", "header_stamp_ns", "write_metadata", "mcap_path",
-           "BagReader"]
+           "resolve_recording", "BagReader"]
 
 _CHUNK_BYTES = 64 * 1024
 
@@ -156,6 +156,38 @@ def mcap_path(recording: pathlib.Path | str) -> pathlib.Path:
     if not path.is_file():
         raise ValueError(f"recording {path}: no such file or folder")
     return path
+
+
+def resolve_recording(path: pathlib.Path | str) -> pathlib.Path:
+    """The recording that ``path`` names, in any of the forms the commands take: a run folder
+    (``launch --record DIR``: its recording is ``DIR/bag``), a recording folder (a ``.mcap``
+    file, with its ``metadata.yaml`` once closed: ``record -o DIR``) or a ``.mcap`` file.
+
+    Returns
+    -------
+    pathlib.Path
+        The recording folder, or the ``.mcap`` file when that is what ``path`` is.
+
+    Raises
+    ------
+    ValueError
+        With a one-line reason naming ``path``: no such path, or a folder with neither a
+        ``.mcap`` file nor a ``bag/`` folder holding one.
+    """
+    path = pathlib.Path(path)
+    if path.is_file():
+        return path
+    if not path.is_dir():
+        raise ValueError(f"recording {path}: no such file or folder")
+    if any(path.glob("*.mcap")):
+        return path
+    bag = path / "bag"
+    if bag.is_dir():
+        if not any(bag.glob("*.mcap")):
+            raise ValueError(f"recording {bag}: no .mcap file in the folder")
+        return bag
+    raise ValueError(f"recording {path}: no .mcap file in the folder, nor a bag/ folder "
+                     "holding one")
 
 
 class BagReader:

@@ -24,6 +24,7 @@ import argparse
 import importlib
 import os
 import sys
+import time
 
 from rclpy._rclpy_pybind11 import RCLError
 
@@ -38,6 +39,7 @@ COMPOSABLE = {
     "nanopos_controller/controller": "nanopos_controller.node:Controller",
     "nanopos_controller/supervisor": "nanopos_controller.supervisor_node:Supervisor",
     "nanopos_bringup/recorder": "nanopos_bringup.recorder_node:Recorder",
+    "nanopos_bringup/bridge": "nanopos_bringup.bridge_node:Bridge",
 }
 _RIG = "nanopos_plant/rig"
 _RECORDER = "nanopos_bringup/recorder"
@@ -112,12 +114,28 @@ class Composition:
             self.executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
 
     def close(self):
-        """Each node's ``close()`` (final counts, reliable hand-over): the rig first, the
-        recorder last (so that it records the others' final counts)."""
-        for node in sorted(self.nodes, key=self._close_order):
+        """Each node's ``close()`` (final counts, reliable hand-over): the rig first; then
+        the peers, once they have answered what is queued for them (else the recorder's
+        drain would run their callbacks after their final counts went out: one estimate more
+        recorded than the estimator reported) and no longer take anything; the recorder
+        last, so that it records the others' final counts."""
+        ordered = sorted(self.nodes, key=self._close_order)
+        if any(self._close_order(node) == 1 for node in ordered):
+            self._drain()
+        for node in ordered:
             close = getattr(node, "close", None)
             if close is not None:
                 close()
+            if self._close_order(node) == 1:
+                self.executor.remove_node(node)
+
+    def _drain(self, quiet_s: float = 0.1):
+        """Run the callbacks already queued, until ``quiet_s`` passes with none."""
+        while True:
+            before = time.monotonic()
+            self.executor.spin_once(timeout_sec=quiet_s)
+            if time.monotonic() - before >= quiet_s:
+                return
 
     def _close_order(self, node) -> int:
         return {_RIG: 0, _RECORDER: 2}.get(self.nodes[node], 1)

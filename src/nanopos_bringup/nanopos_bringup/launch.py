@@ -1,16 +1,17 @@
-"""Scripted launch: every node of a scenario as its own process, from the installed executables.
+"""Scripted launch of a scenario from the installed executables.
 
-With ``compose`` (the scenario's key, or the argument) each axis's nodes run in one process
-instead, a ``container`` (``nanopos_bringup.container``), as composable nodes in a ROS 2
+By default (the scenario's ``compose`` key, true unless set) each axis's nodes run in one
+process, a ``container`` (``nanopos_bringup.container``), as composable nodes in a ROS 2
 component container; with one axis the recorder joins its container, with more it stays a
-process of its own (it must outlive every axis's container).
+process of its own (it must outlive every axis's container). ``compose=False`` (``nanopos
+launch --processes``) runs every node as its own process, for isolation.
 
 ``launch(scenario)`` writes each node's parameters to a ROS parameters file, starts the
-recorder and the peers, then the rigs (which wait for their subscribers), waits for the rigs
-to finish their duration, stops the others with SIGINT (SIGKILL after a grace period), and
-returns a ``RunSummary`` read back from the recording. Ctrl-C stops the run the same way and
-keeps the recording. DDS discovery stays on this machine unless the caller's environment says
-otherwise (``ROS_AUTOMATIC_DISCOVERY_RANGE``).
+recorder and the peers, then the rigs (which wait until their peers and named readers have
+matched the run), waits for the rigs to finish their duration, stops the others with SIGINT
+(SIGKILL after a grace period), and returns a ``RunSummary`` read back from the recording.
+Ctrl-C stops the run the same way and keeps the recording. DDS discovery stays on this machine
+unless the caller's environment says otherwise (``ROS_AUTOMATIC_DISCOVERY_RANGE``).
 """
 from __future__ import annotations
 
@@ -24,14 +25,13 @@ import signal
 import subprocess
 import sys
 import time
-from typing import Mapping, TextIO
+from typing import Mapping, Sequence, TextIO
 
 import yaml
-from ament_index_python.packages import PackageNotFoundError, get_package_prefix
-
-from nanopos_plant.presets import config_dir
+from nanopos_common.paths import config_dir
 
 from .container import container_command
+from .environment import executable_path, node_environment
 from .scenario import NodeLaunch, Scenario, load_scenario
 from .summary import RunSummary, summarize
 
@@ -39,36 +39,9 @@ __all__ = ["launch", "executable_path", "node_environment", "node_command", "con
            "recorder_is_composed", "Process"]
 
 STOP_GRACE_S = 10.0
+RECORDER = "/recorder"    # the run's own recorder, a reader every rig waits for by name
+BRIDGE = "/bridge"        # the Foxglove bridge of ``launch(..., bridge_port=...)``
 _PR_SET_PDEATHSIG = 1
-
-
-def executable_path(package: str, executable: str) -> pathlib.Path:
-    """Where ``ros2 run package executable`` finds it: ``<prefix>/lib/<package>/<executable>``."""
-    try:
-        prefix = pathlib.Path(get_package_prefix(package))
-    except PackageNotFoundError:
-        raise ValueError(f"package {package!r} is not in the ament index "
-                         "(source ros2_ws/install/setup.bash after colcon build)") from None
-    path = prefix / "lib" / package / executable
-    if not os.access(path, os.X_OK):
-        raise ValueError(f"package {package!r} has no executable {executable!r} ({path})")
-    return path
-
-
-def node_environment(domain_id: int | None = None, base: Mapping[str, str] | None = None):
-    """The environment nodes run in: discovery on localhost unless set, a domain if given."""
-    env = dict(os.environ if base is None else base)
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
-    env.setdefault("NANOPOS_CONFIG", str(config_dir()))
-    # numpy/scipy's OpenBLAS starts a thread per core; on 2 cores shared by 4-5 node processes
-    # its threads spin against each other: scipy.linalg.expm of a 4x4 took 7 ms instead of
-    # 12 us, the controller's stability check 30-45 ms instead of 3 (docs/performance.md)
-    env.setdefault("OPENBLAS_NUM_THREADS", "1")
-    env["PYTHONUNBUFFERED"] = "1"
-    if domain_id is not None:
-        env["ROS_DOMAIN_ID"] = str(domain_id)
-    return env
 
 
 def _params_file(node: NodeLaunch, folder: pathlib.Path) -> pathlib.Path:
@@ -123,7 +96,7 @@ def container_commands(scenario: Scenario, params_dir: pathlib.Path,
         if not recorder_is_composed(scenario):
             raise ValueError("the recorder is composed only with a single axis")
         by_axis[scenario.nodes[0].namespace] = [
-            ("nanopos_bringup/recorder", "/recorder", recorder_params)]
+            ("nanopos_bringup/recorder", RECORDER, recorder_params)]
     for node in scenario.nodes:
         fqn = f"{node.namespace.rstrip('/')}/{node.name}"
         by_axis.setdefault(node.namespace, []).append(
@@ -139,23 +112,12 @@ def _carries_rig(label: str) -> bool:
 
 @dataclasses.dataclass
 class Process:
-    """A started node: its command, its log file and its ``Popen``."""
+    """A started node (or container): its command, its log file and its ``Popen``."""
 
     label: str
     command: list[str]
     log_path: pathlib.Path
     popen: subprocess.Popen
-
-    def stop(self, grace_s: float = STOP_GRACE_S) -> int:
-        """SIGINT, then SIGKILL after ``grace_s``; the exit code."""
-        if self.popen.poll() is None:
-            self.popen.send_signal(signal.SIGINT)
-            try:
-                self.popen.wait(grace_s)
-            except subprocess.TimeoutExpired:
-                self.popen.kill()
-                self.popen.wait()
-        return self.popen.returncode
 
 
 def _die_with_launcher() -> None:
@@ -184,17 +146,25 @@ def _default_run_dir(scenario: Scenario) -> pathlib.Path:
 def launch(scenario: Scenario | str | os.PathLike, *, duration_s: float | None = None,
            run_dir: str | os.PathLike | None = None, domain_id: int | None = None,
            out: TextIO | None = sys.stdout, env: Mapping[str, str] | None = None,
-           compose: bool | None = None) -> RunSummary:
+           compose: bool | None = None, wait_for: Sequence[str] = (),
+           bridge_port: int | None = None) -> RunSummary:
     """Run ``scenario`` to its end (or ``duration_s`` simulated seconds); the run's summary.
 
     ``run_dir`` receives ``params/``, ``logs/`` and, when the scenario records, the recording
     ``bag/`` (default ``runs/<scenario>-<time>``). ``out`` gets progress lines (None: silent).
-    ``compose`` overrides the scenario's ``compose`` (one process per axis).
+    ``compose`` overrides the scenario's ``compose`` (False: a process per node).
+    ``wait_for``: fully qualified names of outside readers (a live ``nanopos record --name``,
+    a bridge) that every rig waits for, as it waits for the run's own recorder, before block 0.
+    ``bridge_port``: also serve the run to Foxglove on this port of 127.0.0.1 (the ``bridge``
+    node, a process of its own so that its work never runs in a rig's thread); the rigs wait
+    for it by name, so that it has the run from block 0.
     """
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
     if duration_s is not None:
         scenario = scenario.with_duration(duration_s)
+    readers = ([RECORDER] if scenario.record else []) + list(wait_for)
+    scenario = scenario.with_readers(readers + ([BRIDGE] if bridge_port is not None else []))
     folder = pathlib.Path(run_dir) if run_dir else _default_run_dir(scenario)
     params_dir, logs = folder / "params", folder / "logs"
     params_dir.mkdir(parents=True, exist_ok=True)
@@ -210,10 +180,14 @@ def launch(scenario: Scenario | str | os.PathLike, *, duration_s: float | None =
         if scenario.record:
             topics = scenario.record_topics()
             recorder_params = folder / "params" / "recorder.yaml"
-            recorder_params.write_text(yaml.safe_dump({"/recorder": {"ros__parameters": {
+            recorder_params.write_text(yaml.safe_dump({RECORDER: {"ros__parameters": {
                 "output_dir": str(bag_dir), "topics": list(topics),
                 "types": list(topics.values())}}}))
         composed = scenario.compose if compose is None else compose
+        if bridge_port is not None:
+            processes.append(_start("bridge", [
+                str(executable_path("nanopos_bringup", "bridge")), "--ros-args",
+                "-p", f"port:={int(bridge_port)}"], logs, node_env))
         if recorder_params is not None and not (composed and recorder_is_composed(scenario)):
             processes.append(_start("recorder", [
                 str(executable_path("nanopos_bringup", "recorder")), "--ros-args",
@@ -273,12 +247,22 @@ def _wait_for_rigs(rigs: list[Process], processes: list[Process], say) -> None:
                 return
 
 
-def _stop_all(processes: list[Process]) -> list[int]:
-    """Rigs (and containers) first, then peers, the recorder last (so that it records
-    everything)."""
-    order = sorted(processes, key=lambda p: (0 if _carries_rig(p.label) else
-                                             2 if p.label == "recorder" else 1))
-    codes = {}
-    for p in order:
-        codes[p.label] = p.stop()
-    return [codes[p.label] for p in processes]
+def _stop_all(processes: list[Process], grace_s: float = STOP_GRACE_S) -> list[int]:
+    """Rigs (and containers) first, then the peers together, the recorder last (so that it
+    records everything): SIGINT to each group at once, SIGKILL to what is left after
+    ``grace_s``."""
+    def group(p: Process) -> int:
+        return 0 if _carries_rig(p.label) else 2 if p.label == "recorder" else 1
+
+    for rank in (0, 1, 2):
+        members = [p for p in processes if group(p) == rank and p.popen.poll() is None]
+        for p in members:
+            p.popen.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + grace_s
+        for p in members:
+            try:
+                p.popen.wait(max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                p.popen.kill()
+                p.popen.wait()
+    return [p.popen.returncode for p in processes]

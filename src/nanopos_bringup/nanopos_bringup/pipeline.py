@@ -40,9 +40,9 @@ class PipelineRun:
     modes: list = dataclasses.field(default_factory=list)   # (block, ModeDecision)
 
 
-def _run(loop, rig, before_block=None) -> PipelineRun:
+def _run(loop, rig, before_block=None, n_blocks: int | None = None) -> PipelineRun:
     blocks = []
-    for k in range(rig.total_blocks):
+    for k in range(rig.total_blocks if n_blocks is None else min(n_blocks, rig.total_blocks)):
         if before_block is not None:
             before_block(k)
         blocks.append(loop.run_block(rig.block_size))
@@ -59,10 +59,11 @@ def run_stale(scenario: Scenario, namespace: str = "/x") -> PipelineRun:
 
 
 def run_truth_tuned(scenario: Scenario, namespace: str = "/x",
-                    scheme: str | None = None) -> PipelineRun:
+                    scheme: str | None = None, until_s: float | None = None) -> PipelineRun:
     """The axis with the law tuned from the true first mode all run, retuned at the block in
     which each plant change happens (exactly at the change when it falls on a block boundary):
-    the reference loop of seed 000, Table III."""
+    the reference loop of seed 000, Table III. ``until_s``: stop after the block that reaches
+    this simulated time (default: the scenario's duration)."""
     rig = scenario.rigs[namespace]
     scheme = scheme or rig.values["scheme"]
     rule = tuning_rule(scheme)
@@ -85,7 +86,9 @@ def run_truth_tuned(scenario: Scenario, namespace: str = "/x",
             m = schedule[block_index]
             loop.request_tuning(scheme, rule(m.omega_n_rad_s, m.zeta, m.sigma, context))
 
-    return _run(loop, rig, retune)
+    n_blocks = None if until_s is None else \
+        int(math.ceil(until_s / (rig.sample_time_s * rig.block_size) - 1e-9))
+    return _run(loop, rig, retune, n_blocks)
 
 
 def run_pipeline(scenario: Scenario, namespace: str = "/x") -> PipelineRun:

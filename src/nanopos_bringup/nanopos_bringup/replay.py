@@ -26,7 +26,7 @@ from nanopos_interfaces.msg import SensorBlock
 
 from nanopos_common.qos import DEFAULT, qos_for_topic
 
-from .bag import BagReader
+from .bag import BagReader, resolve_recording
 from .messages import message_class
 
 __all__ = ["ReplayOptions", "replay", "parse_remap", "LOCKSTEP_ANSWERS"]
@@ -107,14 +107,15 @@ def _block_of(raw: bytes) -> int:
 
 
 def replay(recording, options: ReplayOptions = ReplayOptions(), out=sys.stdout) -> int:
-    """Replay ``recording`` (folder or .mcap); the number of messages published."""
+    """Replay ``recording`` (a run folder, a recording folder or a .mcap file); the number of
+    messages published."""
+    reader = BagReader(resolve_recording(recording))   # a bad path fails before any node
     remap = dict(options.remap)
     wanted = set(options.topics) if options.topics else None
     node = _Replayer(options)
     published = 0
     try:
         namespaces = set()
-        reader = BagReader(recording)
         first_pass = list(reader.messages(decode=False))
         if not first_pass:
             raise ValueError(f"recording {reader.path}: no messages")
@@ -166,11 +167,12 @@ def _time(nanoseconds: int) -> Time:
 
 
 def _wait_for_subscribers(node: _Replayer, timeout_s: float) -> None:
-    """Give subscribers that are already starting a chance to match before the first message."""
+    """Give the readers of the sensor blocks that are already starting a chance to match before
+    the first message (no wait when no sensor block is replayed)."""
     deadline = time.monotonic() + timeout_s
     sensor = [p for t, p in node.publishers_.items() if t.endswith("/sensor")]
-    while time.monotonic() < deadline:
-        if sensor and all(p.get_subscription_count() > 0 for p in sensor):
+    while sensor and time.monotonic() < deadline:
+        if all(p.get_subscription_count() > 0 for p in sensor):
             return
         rclpy.spin_once(node, timeout_sec=0.05)
 

@@ -18,7 +18,6 @@ delay, as the sample loop's FRF test measures it).
 """
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import math
@@ -32,16 +31,16 @@ from scipy import signal
 
 from nanopos_controller.metrics import iae, ise, itae, max_abs, rms
 from nanopos_plant.modal import ModalPlant
-from nanopos_plant.presets import config_dir
+from nanopos_common.paths import config_dir
 
 from . import plots
-from .bag import BagReader, mcap_path
+from .bag import BagReader, mcap_path, resolve_recording
 from .scenario import GRAPH_TOPICS, Scenario, load_scenario
 from .summary import AxisSummary, read_axes
 
 __all__ = ["TruthChange", "EstimateError", "Tuning", "ModeSwitch", "TrackingWindow",
            "ChirpSegment", "Frf", "AxisMetrics", "Report", "detect_chirps", "frf_welch",
-           "make_report", "add_report_command"]
+           "make_report", "run_report"]
 
 _MCAP_MAGIC = b"\x89MCAP0\r\n"
 _MODE_NAMES = {0: "closed loop", 1: "open-loop identification"}
@@ -338,10 +337,7 @@ def _read_records(mcap: pathlib.Path):
 def _locate(recording) -> tuple[pathlib.Path, pathlib.Path]:
     """The ``.mcap`` file of a run folder (``RUN/bag``), a recording folder or the file, and
     the run folder it belongs to."""
-    path = pathlib.Path(recording)
-    if path.is_dir() and (path / "bag").is_dir():
-        path = path / "bag"
-    mcap = mcap_path(path)
+    mcap = mcap_path(resolve_recording(recording))
     with open(mcap, "rb") as stream:
         head = stream.read(len(_MCAP_MAGIC))
     if head != _MCAP_MAGIC:
@@ -1008,9 +1004,11 @@ def make_report(recording, out_dir=None, *,
                   last_time_s)
 
 
-def _cmd_report(args) -> int:
+def run_report(recording, out_dir=None) -> int:
+    """``nanopos report RUN [--out DIR]``: :func:`make_report` with its progress on stdout and
+    a one-line error on stderr; the exit code (2 on an error)."""
     try:
-        report = make_report(args.run, args.out, progress=lambda text: print(text, flush=True))
+        report = make_report(recording, out_dir, progress=lambda text: print(text, flush=True))
     except (ValueError, OSError) as err:
         print(f"error: report: {err}", file=sys.stderr)
         return 2
@@ -1018,14 +1016,3 @@ def _cmd_report(args) -> int:
         print(f"warning: {report.problem}", file=sys.stderr)
     print(f"{report.markdown_path} ({len(report.figures)} figures)")
     return 0
-
-
-def add_report_command(subparsers) -> argparse.ArgumentParser:
-    """Register ``report RUN [--out DIR]`` on the CLI's subparsers."""
-    parser = subparsers.add_parser(
-        "report", help="markdown summary and PNG plots of a recording",
-        description="Metrics and plots of a recording, from the recording alone.")
-    parser.add_argument("run", help="run folder (with bag/), recording folder or .mcap file")
-    parser.add_argument("--out", metavar="DIR", help="output folder (default RUN/report)")
-    parser.set_defaults(func=_cmd_report)
-    return parser

@@ -1,5 +1,11 @@
 """What a run did, read back from its recording: blocks, timing, truth, estimates, tunings,
-tracking errors. The launcher prints it; ``nanopos report`` builds on it."""
+tracking errors. The launcher prints it; ``nanopos report`` builds on it.
+
+Its cost stays a few seconds for long runs: messages are decoded with rclpy's C
+deserialisation (``/clock`` and ``scalars`` only counted), and the comparison with the
+truth-tuned loop re-simulates only up to ``TRUTH_WINDOW_S`` past the first retune after the
+first plant change, each window capped at that length (the summary prints the windows used).
+"""
 from __future__ import annotations
 
 import dataclasses
@@ -8,13 +14,24 @@ import pathlib
 from typing import Mapping
 
 import numpy as np
+from rclpy.serialization import deserialize_message
 
 from nanopos_controller.metrics import rms
 
 from .bag import BagReader
+from .messages import message_class
 from .pipeline import run_truth_tuned
 
-__all__ = ["AxisSummary", "RunSummary", "summarize", "read_axes", "compare_with_truth"]
+__all__ = ["AxisSummary", "RunSummary", "summarize", "read_axes", "compare_with_truth",
+           "TRUTH_WINDOW_S"]
+
+TRUTH_WINDOW_S = 1.0     # longest window compared with the truth-tuned loop, simulated s
+_COUNTED_ONLY = ("clock", "scalars")   # leaves of topics the summary counts without decoding
+# what each node reports it published (its diagnostics), checked against the recording
+_PUBLISHED_COUNTS = {"rig": "blocks_published", "estimator": "estimates_published",
+                     "controller": "tunings_published"}
+_RECORDED = {"rig": ("sensor", "blocks"), "estimator": ("estimate", "estimates"),
+             "controller": ("tuning", "tunings")}
 
 
 @dataclasses.dataclass
@@ -36,6 +53,7 @@ class AxisSummary:
     deadline_misses: int = 0
     sensor_v: np.ndarray | None = None
     tuning_blocks: list = dataclasses.field(default_factory=list)   # blocks of accepted tunings
+    published: dict = dataclasses.field(default_factory=dict)  # node -> its last reported count
     versus_truth: list = dataclasses.field(default_factory=list)    # (window, t0, t1, rms_v)
 
     @property
@@ -102,12 +120,16 @@ def read_axes(bag_dir: pathlib.Path):
     errors: dict[str, list] = {}
     sensor: dict[str, list] = {}
     truth_f1: dict[str, list] = {}
-    for topic, type_name, log_ns, msg in reader.messages():
+    classes: dict[str, type] = {}
+    for topic, type_name, log_ns, data in reader.messages(decode=False):
         counts[topic] = counts.get(topic, 0) + 1
         namespace = topic.rsplit("/", 1)[0] or "/"
         leaf = topic.rsplit("/", 1)[1]
-        if namespace == "" or leaf == "clock":
+        if namespace == "" or leaf in _COUNTED_ONLY:
             continue
+        if type_name not in classes:
+            classes[type_name] = message_class(type_name)
+        msg = deserialize_message(data, classes[type_name])
         axis = axes.setdefault(namespace, AxisSummary(namespace))
         if leaf == "sensor":
             expected = axis.samples
@@ -146,6 +168,9 @@ def read_axes(bag_dir: pathlib.Path):
                 if status.name.endswith("/rig") and "real_time_factor" in values:
                     axis.real_time_factor = float(values["real_time_factor"])
                     axis.deadline_misses = int(values.get("deadline_misses", 0))
+                for node, key in _PUBLISHED_COUNTS.items():
+                    if status.name.endswith(f"/{node}") and key in values:
+                        axis.published[node] = int(values[key])
     for namespace, chunks in errors.items():
         e = np.concatenate(chunks)
         axes[namespace].tracking_rms_v = float(np.sqrt(np.mean(e**2)))
@@ -158,23 +183,29 @@ def read_axes(bag_dir: pathlib.Path):
 def compare_with_truth(axis: AxisSummary, scenario, namespace: str) -> None:
     """RMS of the recorded y against the truth-tuned loop (same reference, plant, noise) before
     the first plant change, after it until the first retune applied after it, and after that
-    (seed 000, Table III's reference loop)."""
+    (seed 000, Table III's reference loop); each window at most ``TRUTH_WINDOW_S`` long, next
+    to the change and the retune, so that the truth-tuned loop is re-simulated only up to
+    ``TRUTH_WINDOW_S`` past the retune."""
     rig = scenario.rigs[namespace]
     if axis.sensor_v is None or not rig.events or rig.values["scheme"] == "open_loop":
         return
-    truth = run_truth_tuned(scenario, namespace).sensor_v
-    n = min(truth.size, axis.sensor_v.size)
-    e = axis.sensor_v[:n] - truth[:n]
     t_s = rig.sample_time_s
+    n = axis.sensor_v.size
+    window = int(round(TRUTH_WINDOW_S / t_s))
     event = int(math.ceil(rig.events[0].time_s / t_s - 1e-9))
     applied = [(b + 1) * rig.block_size for b in axis.tuning_blocks
                if (b + 1) * rig.block_size > event]
     retune = min(applied[0], n) if applied else n
-    for window, start, stop in (("before the change", 0, event),
-                                ("after it, before the retune", event, retune),
-                                ("after the retune", retune, n)):
+    end = min(n, retune + window)
+    truth = run_truth_tuned(scenario, namespace, until_s=end * t_s).sensor_v
+    end = min(end, truth.size)
+    e = axis.sensor_v[:end] - truth[:end]
+    for name, start, stop in (("before the change", max(0, event - window), min(event, end)),
+                              ("after it, before the retune", event, min(retune, event + window,
+                                                                         end)),
+                              ("after the retune", retune, end)):
         if stop > start:
-            axis.versus_truth.append((window, start * t_s, stop * t_s, rms(e[start:stop])))
+            axis.versus_truth.append((name, start * t_s, stop * t_s, rms(e[start:stop])))
 
 
 def summarize(run_dir: pathlib.Path, bag_dir: pathlib.Path | None, scenario, wall_s: float, *,
@@ -193,9 +224,15 @@ def summarize(run_dir: pathlib.Path, bag_dir: pathlib.Path | None, scenario, wal
         for namespace, rig in scenario.rigs.items():
             if namespace in axes:
                 compare_with_truth(axes[namespace], scenario, namespace)
+            axis = axes.get(namespace, AxisSummary(namespace))
             expected = rig.total_blocks
-            got = axes.get(namespace, AxisSummary(namespace)).blocks
-            if expected and got != expected and not interrupted:
-                problems.append(f"{namespace}: recorded {got} of {expected} blocks")
+            if expected and axis.blocks != expected and not interrupted:
+                problems.append(f"{namespace}: recorded {axis.blocks} of {expected} blocks")
+            for node, published in axis.published.items():
+                leaf, what = _RECORDED[node]
+                got = counts.get(f"{namespace.rstrip('/')}/{leaf}", 0)
+                if got != published:
+                    problems.append(f"{namespace}: recorded {got} of the {published} {what} "
+                                    f"the {node} published")
     return RunSummary(scenario.name, pathlib.Path(run_dir), bag_dir, wall_s, axes, counts,
                       complete, dict(exit_codes), interrupted, problems)

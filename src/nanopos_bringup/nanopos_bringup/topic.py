@@ -3,7 +3,9 @@
 They behave like ``ros2 topic``: ``echo`` adapts its QoS to the publishers it finds (transient
 local when they all offer it, so that latched topics print their last value) and prints YAML
 documents separated by ``---``; ``hz`` prints the receive rate over a sliding window and, for
-stamped messages, the rate in simulation time.
+stamped messages, the rate in simulation time. ``list`` answers once the graph has stopped
+changing (``graph.wait_for_graph``), not after a fixed wait. Message handling (``messages``,
+numpy) is imported only by the commands that receive messages.
 """
 from __future__ import annotations
 
@@ -15,22 +17,34 @@ import rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from .messages import flatten, message_class, select_field, summarise_arrays, to_plain, to_yaml
+from .graph import DISCOVERY_CAP_S, tool_node, wait_for_graph
 
-__all__ = ["list_topics", "topic_info", "echo", "hz", "DISCOVERY_WAIT_S"]
-
-DISCOVERY_WAIT_S = 1.0
+__all__ = ["list_topics", "topic_info", "topic_types", "echo", "hz"]
 
 
-def _node(name: str) -> Node:
-    return rclpy.create_node(name, start_parameter_services=False)
-
-
-def _discover(node: Node, wait_s: float = DISCOVERY_WAIT_S) -> dict[str, list[str]]:
-    deadline = time.monotonic() + wait_s
-    while time.monotonic() < deadline:
-        rclpy.spin_once(node, timeout_sec=0.05)
+def _discover(node: Node, cap_s: float = DISCOVERY_CAP_S) -> dict[str, list[str]]:
+    """Every topic and its types, once the graph has settled (at most ``cap_s``)."""
+    wait_for_graph(node, cap_s=cap_s)
     return dict(node.get_topic_names_and_types())
+
+
+def topic_types(node: Node, topics, cap_s: float = DISCOVERY_CAP_S) -> dict[str, str]:
+    """The type of each of ``topics``, waiting up to ``cap_s`` for them all to appear.
+
+    Raises
+    ------
+    ValueError
+        Naming the first topic that did not appear.
+    """
+    deadline = time.monotonic() + cap_s
+    while True:
+        found = dict(node.get_topic_names_and_types())
+        missing = [t for t in topics if not found.get(t)]
+        if not missing:
+            return {t: found[t][0] for t in topics}
+        if time.monotonic() > deadline:
+            raise ValueError(f"topic {missing[0]} is not published (yet)")
+        rclpy.spin_once(node, timeout_sec=0.05)
 
 
 def _topic_type(node: Node, topic: str, wait_s: float) -> str:
@@ -58,7 +72,7 @@ def _matching_qos(node: Node, topic: str) -> QoSProfile:
 
 
 def list_topics(show_types: bool = False, out=sys.stdout) -> int:
-    node = _node("nanopos_topic_list")
+    node = tool_node("nanopos_topic_list")
     try:
         for topic, types in sorted(_discover(node).items()):
             print(f"{topic} [{', '.join(types)}]" if show_types else topic, file=out)
@@ -68,14 +82,14 @@ def list_topics(show_types: bool = False, out=sys.stdout) -> int:
 
 
 def topic_info(topic: str, verbose: bool = False, out=sys.stdout) -> int:
-    node = _node("nanopos_topic_info")
+    node = tool_node("nanopos_topic_info")
     try:
         try:
             types = [_topic_type(node, topic, wait_s=5.0)]
         except ValueError:
             print(f"Unknown topic '{topic}'", file=sys.stderr)
             return 1
-        _discover(node, 0.5)   # let every endpoint of the topic show up
+        wait_for_graph(node)   # let every endpoint of the topic show up
         publishers = node.get_publishers_info_by_topic(topic)
         subscribers = node.get_subscriptions_info_by_topic(topic)
         print(f"Type: {', '.join(types)}", file=out)
@@ -95,7 +109,10 @@ def topic_info(topic: str, verbose: bool = False, out=sys.stdout) -> int:
 
 def echo(topic: str, *, once: bool = False, field: str | None = None, no_arr: bool = False,
          as_csv: bool = False, count: int = 0, wait_s: float = 5.0, out=sys.stdout) -> int:
-    node = _node("nanopos_topic_echo")
+    from .messages import (flatten, message_class, select_field, summarise_arrays, to_plain,
+                           to_yaml)
+
+    node = tool_node("nanopos_topic_echo")
     received = 0
     writer = csv.writer(out) if as_csv else None
     header_written = False
@@ -137,7 +154,9 @@ def echo(topic: str, *, once: bool = False, field: str | None = None, no_arr: bo
 def hz(topic: str, *, window: int = 1000, duration_s: float = 0.0, wait_s: float = 5.0,
        out=sys.stdout) -> int:
     """Print the average rate every second (and at the end when ``duration_s`` is given)."""
-    node = _node("nanopos_topic_hz")
+    from .messages import message_class
+
+    node = tool_node("nanopos_topic_hz")
     wall, sim = [], []
 
     def on_message(msg):

@@ -1,6 +1,7 @@
 """The ``main`` every nanopos node shares: init, build, run, exit quietly on Ctrl-C/SIGTERM."""
 from __future__ import annotations
 
+import gc
 import signal
 import sys
 from typing import Callable
@@ -11,10 +12,15 @@ from rclpy.experimental.events_executor import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 from rclpy._rclpy_pybind11 import RCLError
 
-__all__ = ["run_node", "spin_with_timeout", "make_executor", "stop_requested"]
+__all__ = ["run_node", "spin_with_timeout", "make_executor", "stop_requested", "StartupError",
+           "skip_final_collection"]
 
 SPIN_TIMEOUT_S = 0.1
 _stop = {"requested": False}
+
+
+class StartupError(RuntimeError):
+    """A node cannot start its run (a reader it must wait for never came): one line, exit 1."""
 
 
 def stop_requested() -> bool:
@@ -54,6 +60,14 @@ def spin_with_timeout(node) -> None:
         executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
 
 
+def skip_final_collection() -> None:
+    """Let the interpreter end without its final garbage collections: over the object graphs
+    of numba, scipy and rclpy they took 1.4-2 s of every node's exit here (docs/reliability.md).
+    Called once everything is closed; the process then ends in about 0.1-0.3 s."""
+    gc.disable()
+    gc.freeze()
+
+
 def _interrupt(signum, frame):
     if _stop["requested"]:
         raise KeyboardInterrupt   # a second signal: stop at once
@@ -64,8 +78,9 @@ def run_node(build: Callable[[], object], args=None) -> int:
     """Run a node: ``build()`` returns a node; its ``spin()`` runs it (``spin_with_timeout`` if it
     has none) and ``close()`` is called if present.
 
-    A ``ValueError`` while building (invalid parameters) is printed as one line and exits 2;
-    an error while running propagates with its traceback.
+    A ``ValueError`` while building (invalid parameters) is printed as one line and exits 2,
+    a ``StartupError`` while running as one line with exit 1; another error while running
+    propagates with its traceback.
     SIGTERM is handled like Ctrl-C so that nodes finish their work (a recorder its file).
     """
     # rclpy's own handler would shut the context down at once; ours lets close() still spin
@@ -85,6 +100,9 @@ def run_node(build: Callable[[], object], args=None) -> int:
             return 2
         getattr(node, "spin", lambda: spin_with_timeout(node))()
         return 0
+    except StartupError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
     finally:
@@ -94,3 +112,4 @@ def run_node(build: Callable[[], object], args=None) -> int:
                 close()
             node.destroy_node()
         rclpy.try_shutdown()
+        skip_final_collection()

@@ -1,73 +1,83 @@
 """Declaring a node's parameters from a schema and validating every change.
 
-A schema is a sequence of objects with ``name``, ``default`` and ``description``. The type of
-each parameter is that of its default (a list of floats/strings/ints for arrays, where a list
-holding one empty value only fixes the element type). A change is accepted only when the whole
-mapping, with the change applied, passes ``validate``; a refusal carries ``validate``'s one-line
-reason, and the node keeps its old value.
+A schema is a sequence of ``schema.Parameter``. Each is declared with a descriptor built from
+the same declaration the validator reads (``parameter_descriptor``): its type, ``read_only``,
+its bounds as ``floating_point_range`` / ``integer_range`` and its constraints in words in
+``additional_constraints`` (``ros2 param describe`` shows them all). ROS ranges are inclusive:
+an exclusive bound (``> 0``) is declared as the closest inclusive one (``>= 5e-324``) and
+stated exactly in ``additional_constraints``; the validator checks it exactly.
+
+rclpy enforces the descriptor itself. At declare time it refuses a value of the wrong type or
+out of range from a parameters file with its own exception; ``declare_schema`` turns that into
+the validator's one-line ``ValueError`` for that value. At set time its refusal (``Trying to
+set a read-only parameter``, ``out of range``) is the answer. A change it lets through is
+accepted only when the whole mapping, with the change applied, passes ``validate``; a refusal
+carries ``validate``'s one-line reason, and the node keeps its old value.
 """
 from __future__ import annotations
 
 from typing import Any, Callable, Mapping, Sequence
 
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-from rclpy.exceptions import ParameterUninitializedException
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
+                              ParameterUninitializedException)
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-__all__ = ["declare_schema", "parameter_values"]
+from .checks import constraint_text, inclusive_bounds
+from .schema import Parameter as SchemaParameter
+
+__all__ = ["declare_schema", "parameter_values", "parameter_descriptor"]
+
+_TYPES = {"bool": Parameter.Type.BOOL, "integer": Parameter.Type.INTEGER,
+          "double": Parameter.Type.DOUBLE, "string": Parameter.Type.STRING,
+          "bool_array": Parameter.Type.BOOL_ARRAY,
+          "integer_array": Parameter.Type.INTEGER_ARRAY,
+          "double_array": Parameter.Type.DOUBLE_ARRAY,
+          "string_array": Parameter.Type.STRING_ARRAY}
 
 
-def _type_of(default: Any) -> Parameter.Type:
-    if isinstance(default, bool):
-        return Parameter.Type.BOOL
-    if isinstance(default, int):
-        return Parameter.Type.INTEGER
-    if isinstance(default, float):
-        return Parameter.Type.DOUBLE
-    if isinstance(default, str):
-        return Parameter.Type.STRING
-    element = default[0]
-    if isinstance(element, str):
-        return Parameter.Type.STRING_ARRAY
-    if isinstance(element, bool):
-        return Parameter.Type.BOOL_ARRAY
-    if isinstance(element, int):
-        return Parameter.Type.INTEGER_ARRAY
-    return Parameter.Type.DOUBLE_ARRAY
+def parameter_descriptor(item: SchemaParameter, *, read_only: bool = False) -> ParameterDescriptor:
+    """The ROS descriptor of one schema parameter (``read_only`` forces it read-only)."""
+    descriptor = ParameterDescriptor(description=item.description,
+                                     type=_TYPES[item.kind].value,
+                                     read_only=item.read_only or read_only,
+                                     additional_constraints=constraint_text(item))
+    bounds = inclusive_bounds(item)
+    if bounds is not None and item.kind == "integer":
+        descriptor.integer_range = [IntegerRange(from_value=bounds[0], to_value=bounds[1],
+                                                 step=0)]
+    elif bounds is not None and item.kind == "double":
+        descriptor.floating_point_range = [FloatingPointRange(
+            from_value=bounds[0], to_value=bounds[1], step=0.0)]
+    return descriptor
 
 
-def _empty_default(default: Any) -> Any:
-    """``[""]`` / ``[0.0]`` in a schema mean an empty list of that element type."""
-    if isinstance(default, list) and len(default) == 1 and not default[0]:
-        return []
-    return default
-
-
-def declare_schema(node: Node, schema: Sequence, validate: Callable[[Mapping[str, Any]], Any],
-                   *, read_only: Sequence[str] = ()) -> Mapping[str, Any]:
+def declare_schema(node: Node, schema: Sequence[SchemaParameter],
+                   validate: Callable[[Mapping[str, Any]], Any], *,
+                   read_only: Sequence[str] = ()) -> Mapping[str, Any]:
     """Declare every parameter of ``schema``; return the validated start-up values.
 
-    ``validate(values)`` raises ``ValueError`` with a one-line reason. Parameters in
-    ``read_only`` may not change once the node runs.
+    ``validate(values)`` raises ``ValueError`` with a one-line reason. A parameter is read-only
+    when its schema says so or it is named in ``read_only``.
     """
+    also_read_only = frozenset(read_only)
     for item in schema:
-        kind = _type_of(item.default)
-        descriptor = ParameterDescriptor(description=item.description, type=kind.value,
-                                         read_only=False)
-        default = _empty_default(item.default)
-        # an empty list carries no element type: declare by type, unset means empty
-        node.declare_parameter(item.name, kind if default == [] else default, descriptor)
+        descriptor = parameter_descriptor(item, read_only=item.name in also_read_only)
+        default = item.empty_default
+        try:
+            # an empty list carries no element type: declare by type, unset means empty
+            node.declare_parameter(item.name, _TYPES[item.kind] if default == [] else default,
+                                   descriptor)
+        except (InvalidParameterValueException, InvalidParameterTypeException) as err:
+            raise _declare_error(node, item, validate, err) from None
     values = parameter_values(node, schema)
     validate(values)
-    frozen = frozenset(read_only)
 
     def on_set(parameters):
         changed = dict(parameter_values(node, schema))
         for parameter in parameters:
-            if parameter.name in frozen:
-                return SetParametersResult(successful=False,
-                                           reason=f"{parameter.name} is read-only while running")
             changed[parameter.name] = _plain(parameter.value)
         try:
             validate(changed)
@@ -77,6 +87,26 @@ def declare_schema(node: Node, schema: Sequence, validate: Callable[[Mapping[str
 
     node.add_on_set_parameters_callback(on_set)
     return values
+
+
+def _declare_error(node: Node, item: SchemaParameter, validate, err: Exception) -> ValueError:
+    """rclpy refused the start-up value of ``item`` (a parameters file or ``-p``): the
+    validator's reason for that value, so that it reads as every other refusal."""
+    # rclpy keeps the start-up values it was given in this mapping; it has no public getter
+    override = getattr(node, "_parameter_overrides", {}).get(item.name)
+    if override is not None:
+        value = _plain(override.value)
+        try:
+            validate({item.name: value})
+        except ValueError as mine:
+            if getattr(mine, "key", item.name) == item.name:
+                return mine
+        hint = ""
+        if item.kind == "double" and isinstance(value, int) and not isinstance(value, bool):
+            hint = f" (write {float(value)!r})"   # ROS takes no integer for a double
+        return ValueError(f"parameter {item.name}: must be of type {item.kind}{hint}, "
+                          f"got {value!r}")
+    return ValueError(f"parameter {item.name}: {err}")
 
 
 def _plain(value):

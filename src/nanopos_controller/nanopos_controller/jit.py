@@ -2,7 +2,9 @@
 
 Compiled functions are cached on disk. numba keys a cached function by its own source file
 only, so a change in a kernel it calls from another file would not invalidate it; the cache
-folder is therefore keyed by a hash of every module that per-sample code lives in.
+folder is therefore keyed by a hash of every module of the two packages that holds compiled
+code (those that use numba), and of no other: an edit of a node or a settings module keeps
+the cache, which takes tens of seconds to rebuild.
 """
 from __future__ import annotations
 
@@ -24,8 +26,10 @@ def _sources_hash() -> str:
         pathlib.Path(nanopos_plant.__file__).resolve().parent.glob("*.py"))
     digest = hashlib.sha256()
     for path in files:
-        digest.update(path.name.encode())
-        digest.update(path.read_bytes())
+        text = path.read_bytes()
+        if b"jit" in text or b"numba" in text:
+            digest.update(path.name.encode())
+            digest.update(text)
     return digest.hexdigest()[:16]
 
 

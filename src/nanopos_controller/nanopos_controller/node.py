@@ -10,12 +10,13 @@ from __future__ import annotations
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.duration import Duration
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
+from nanopos_common.acks import wait_for_acks
 from nanopos_common.diagnostics import diagnostic_array
 from nanopos_common.entry import run_node
+from nanopos_common.matching import serve_endpoints_matched
 from nanopos_common.params import declare_schema, parameter_values
 from nanopos_common.qos import DEFAULT, EVENTS, LATCHED
 from nanopos_interfaces.msg import ControllerTuning, ParameterEstimate
@@ -44,6 +45,7 @@ class Controller(Node):
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "diagnostics", DEFAULT)
         self.create_subscription(ParameterEstimate, "estimate", self._on_estimate, EVENTS)
         self.create_service(Trigger, "~/retune", self._on_retune)
+        serve_endpoints_matched(self)
         self.last_estimate: ParameterEstimate | None = None
         self.counts = {"accepted": 0, "refused": 0}
         self.last_stamp, self.last_reason = Time(), ""
@@ -84,10 +86,9 @@ class Controller(Node):
              "last_reason": self.last_reason}))
 
     def close(self):
-        """Report the final counts, then let reliable subscribers take what is queued."""
+        """Report the final counts, then wait until the reliable readers have everything."""
         self._publish_diagnostics()
-        for publisher in (self.tuning_pub, self.diagnostics_pub):
-            publisher.wait_for_all_acked(Duration(seconds=5.0))
+        wait_for_acks(self, (self.tuning_pub, self.diagnostics_pub))
 
     def _on_retune(self, request, response):
         if self.last_estimate is None:

@@ -23,11 +23,19 @@ observer can work):
   cent of ``|r_1|`` and moves with the reference frequency. The ``error_growth`` observer
   (this project's; the default) divides ``EWMA|e|`` by the smallest value it has taken since
   the loop closed (the loop's own tracking level; counted once the average has run for
-  ``2 / observer_weight`` blocks, so that the start-up transient is not taken for it) and leaves closed loop when that ratio
-  exceeds ``error_growth_limit``: a notch left on a resonance that has moved lets the loop
-  ring, and the ratio grows by orders of magnitude, while the lag keeps it near 1.
+  ``2 / observer_weight`` blocks, so that the start-up transient is not taken for it) and
+  leaves closed loop when that ratio exceeds ``error_growth_limit``: a notch left on a
+  resonance that has moved lets the loop ring, and the ratio grows by orders of magnitude,
+  while the lag keeps it near 1. ``observer_weight`` is per block, so the memory it gives is
+  a number of blocks (:func:`observer_weight_for` converts a memory in seconds).
 - ``L_o`` is the VFF-RLS forgetting factor ``lambda(k)`` against ``L_o0 = (1 + lambda_min)/2``
   (Algorithm 1; the prose's ``(1 - lambda_min)/2`` cannot be reached by a forgetting factor).
+  ``lambda_min`` is one design variable of Algorithm 1, shared by the tracker (eq. 10 keeps
+  ``lambda(k)`` in ``(lambda_min, 1)``) and this test: :func:`check_identification_threshold`
+  refuses a supervisor whose ``lambda_min`` differs from its tracker's. With a lower one,
+  ``L_o0`` falls to or below the tracker's floor and every ``lambda(k)`` passes (0.98 against
+  the tracker's 0.99 gave ``L_o0`` = 0.99: identification ended at ``t_o0`` whatever the fit
+  did). The default is the tracker's default, 0.99.
   For estimators without a forgetting factor (the algebraic one) the identification is
   complete when ``min_estimates`` consecutive converged estimates agree within
   ``estimate_tolerance`` of their median; ``L_o`` is then the number of agreeing estimates.
@@ -43,10 +51,67 @@ import math
 
 import numpy as np
 
-__all__ = ["PoedmSettings", "Poedm", "ModeDecision", "CLOSED_LOOP", "OPEN_LOOP_IDENTIFICATION"]
+__all__ = ["PoedmSettings", "Poedm", "ModeDecision", "CLOSED_LOOP", "OPEN_LOOP_IDENTIFICATION",
+           "VFF_LAMBDA_MIN", "identification_threshold", "check_identification_threshold",
+           "observer_weight_for"]
 
 CLOSED_LOOP = 0
 OPEN_LOOP_IDENTIFICATION = 1
+
+# lambda_min of eq. 10 in nanopos_estimator.rls.VffRlsTracker (its min_forgetting_factor
+# default); tests/controller/test_poedm.py checks that the two stay equal.
+VFF_LAMBDA_MIN = 0.99
+
+
+def identification_threshold(lambda_min: float) -> float:
+    """``L_o0 = (1 + lambda_min) / 2`` (Algorithm 1; Sec. 4 item 2): the midpoint ``f_0`` of
+    eq. 10, so that ``lambda(k)`` passes it exactly when ``g E_m(k) < 0`` (eq. 9: the
+    a-priori error below its running mean)."""
+    return 0.5 * (1.0 + lambda_min)
+
+
+def check_identification_threshold(lambda_min: float, estimator_lambda_min: float) -> float:
+    """``L_o0`` for a supervisor with ``lambda_min`` that watches a VFF-RLS tracker with
+    ``estimator_lambda_min``; a ``ValueError`` with a one-line reason if the pair differs.
+
+    Algorithm 1 has one design variable ``lambda_min``: eq. 10 keeps the tracker's
+    ``lambda(k)`` in ``(lambda_min, 1)`` and the supervisor compares it with
+    ``(1 + lambda_min) / 2``. A smaller ``lambda_min`` in the supervisor puts ``L_o0`` below
+    the tracker's ``f_0``, and at or below its floor (every ``lambda(k)`` passes) once
+    ``lambda_min <= 2 estimator_lambda_min - 1``; a larger one is not the paper's test either.
+    Both are refused rather than read one way.
+
+    Returns
+    -------
+    float
+        ``L_o0`` of the pair.
+
+    Raises
+    ------
+    ValueError
+        ``supervisor parameter lambda_min: must equal the estimator's min_forgetting_factor
+        ...``, one line.
+    """
+    threshold = identification_threshold(lambda_min)
+    if not math.isclose(lambda_min, estimator_lambda_min, rel_tol=0.0, abs_tol=1e-12):
+        floor = ("at or below the tracker's floor, so every lambda(k) passes"
+                 if threshold <= estimator_lambda_min else
+                 f"not Algorithm 1's {identification_threshold(estimator_lambda_min):.6g}")
+        raise ValueError(f"supervisor parameter lambda_min: must equal the estimator's "
+                         f"min_forgetting_factor {estimator_lambda_min:.6g} (L_o0 = "
+                         f"{threshold:.6g} is {floor}), got {lambda_min!r}")
+    return threshold
+
+
+def observer_weight_for(block_duration_s: float, memory_s: float) -> float:
+    """The per-block EWMA weight ``observer_weight`` that gives ``L_c`` a memory of
+    ``memory_s`` with blocks of ``block_duration_s``: ``1 - exp(-block / memory)``. The
+    weight is per block, so the same weight is a ten times longer memory with ten times
+    longer blocks (poedm.yaml's 0.05 per 1 ms block is a 19.5 ms memory)."""
+    if not (block_duration_s > 0.0 and memory_s > 0.0):
+        raise ValueError(f"block_duration_s and memory_s must be > 0, got "
+                         f"{block_duration_s!r} and {memory_s!r}")
+    return 1.0 - math.exp(-block_duration_s / memory_s)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -59,7 +124,7 @@ class PoedmSettings:
     min_closed_loop_s: float = 0.5              # t_c0
     min_identification_s: float = 1.0           # t_o0
     identification_std_v: float = 1.0           # std of r2
-    lambda_min: float = 0.98                    # VFF-RLS lower bound: L_o0 = (1 + lambda_min)/2
+    lambda_min: float = VFF_LAMBDA_MIN          # the tracker's: L_o0 = (1 + lambda_min)/2
     min_estimates: int = 3
     estimate_tolerance: float = 0.02
 
@@ -97,9 +162,17 @@ class ModeDecision:
 
 
 class Poedm:
-    """Algorithm 1's mode logic, fed one block and (optionally) one estimate at a time."""
+    """Algorithm 1's mode logic, fed one block and (optionally) one estimate at a time.
 
-    def __init__(self, settings: PoedmSettings = PoedmSettings()):
+    ``estimator_lambda_min``: the ``lambda_min`` of the VFF-RLS tracker whose forgetting
+    factor will be observed, if any; a pair that differs is refused
+    (:func:`check_identification_threshold`).
+    """
+
+    def __init__(self, settings: PoedmSettings = PoedmSettings(),
+                 estimator_lambda_min: float | None = None):
+        if estimator_lambda_min is not None:
+            check_identification_threshold(settings.lambda_min, estimator_lambda_min)
         self.settings = settings
         self.mode = CLOSED_LOOP
         self.mode_since_s = 0.0
@@ -195,7 +268,7 @@ class Poedm:
     def _identified(self) -> tuple[bool, float]:
         l_o = self.open_loop_observer
         if math.isfinite(self._forgetting_factor):
-            return l_o > (1.0 + self.settings.lambda_min) / 2.0, l_o
+            return l_o > identification_threshold(self.settings.lambda_min), l_o
         return len(self._agreeing) >= self.settings.min_estimates, l_o
 
     def _switch(self, mode: int, time_s: float) -> None:

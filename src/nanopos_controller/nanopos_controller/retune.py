@@ -18,9 +18,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any, Mapping
 
 import numpy as np
-import scipy.optimize
+
+from nanopos_common.schema import DEFAULT_SAMPLE_RATE_HZ
 
 from . import conditional_pi2, irc, notch, pi2, ppf
 from .kernels import get_law
@@ -39,13 +41,25 @@ class RigContext:
     ``pi2`` rule (2 V, the value of ``scripts/reproduce_seed003_windup.py``).
     """
 
-    sample_time_s: float = 1.0 / 30e3
+    sample_time_s: float = 1.0 / DEFAULT_SAMPLE_RATE_HZ
     dac_min_v: float = -10.0
     dac_max_v: float = 10.0
     reconstruction_cutoff_hz: float = 0.0
     anti_aliasing_cutoff_hz: float = 0.0
     min_modulus_margin: float = DEFAULT_MIN_MODULUS_MARGIN
     beta_k_v: float = 2.0
+
+    @classmethod
+    def from_rig(cls, values: Mapping[str, Any]) -> "RigContext":
+        """The context of a rig from parameters named as the rig's (``sample_rate_hz``,
+        ``dac_min_v``, ``dac_max_v``, ``reconstruction_cutoff_hz``, ``anti_aliasing_cutoff_hz``)
+        and, when present, the controller's ``min_modulus_margin`` and ``beta_k_v``; a missing
+        key takes the default above. The one place these are derived from parameters."""
+        default = cls()
+        return cls(**{field.name: float(values.get(field.name, getattr(default, field.name)))
+                      for field in dataclasses.fields(cls) if field.name != "sample_time_s"},
+                   sample_time_s=1.0 / float(values.get("sample_rate_hz",
+                                                        DEFAULT_SAMPLE_RATE_HZ)))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -112,6 +126,8 @@ def _integral_gain_margin(loop: pi2.Pi2Loop) -> float:
         if abscissa(k_i) >= 0.0:
             if previous == 0.0:
                 return 0.0
+            import scipy.optimize   # here: the launcher validates scenarios without it
+
             return scipy.optimize.brentq(abscissa, previous, k_i, xtol=1e-12, rtol=1e-12)
         previous = k_i
     return math.inf

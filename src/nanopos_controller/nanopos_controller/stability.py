@@ -46,7 +46,6 @@ import math
 from typing import Callable
 
 import numpy as np
-import scipy.optimize
 
 from nanopos_plant.daq import DaqChain
 from nanopos_plant.modal import ModalPlant
@@ -85,6 +84,10 @@ _GRID_DECADES = 5  # the log grid spans 1e-5 of Nyquist up to Nyquist
 _GRID_POINTS = 4000
 _POLE_GRID_HALF_WIDTHS = 30.0  # local grid around each pole: +-30 decay widths
 _POLE_GRID_POINTS = 121
+_LOCAL_GRID_POINTS = 401   # refinement without a modal form (see check_plant_loop)
+_BASE_GRID = np.pi * np.logspace(-_GRID_DECADES, 0, _GRID_POINTS)
+_POLE_GRID_OFFSETS = np.linspace(-_POLE_GRID_HALF_WIDTHS, _POLE_GRID_HALF_WIDTHS,
+                                 _POLE_GRID_POINTS)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -131,56 +134,90 @@ def _frequency_response(a, b, c, d, theta):
     return x[..., 0] @ c + d
 
 
-def _response_function(a, b, c, d):
-    """``theta -> c (e^{j theta} I - a)^{-1} b + d`` as a function.
+def _modal_form(a, b, c, d):
+    """``(poles, residues, offset)`` of ``theta -> c (e^{j theta} I - a)^{-1} b + d``, or None.
 
     ``a`` is diagonalised once, ``a = V diag(p) V^{-1}``, and the response is the sum of its
     modal terms ``r_i / (z - p_i)`` with ``r = (c V) * (V^{-1} b)``: a few operations per
     frequency instead of an ``n x n`` solve at each of the grid's ~4500 points and at every
-    step of the refinement (2.4x faster ``decide``; over 1755 checks of every scheme, with and
-    without filters, the same verdicts and margins within 1e-11 of the solve's). A nearly
-    defective ``a`` (eigenvector condition above 1e8) keeps the solve."""
-    n = a.shape[0]
-    if n == 0:
-        return lambda theta: np.full(np.shape(theta), complex(d))
+    step of the refinement. A nearly defective ``a`` (eigenvector condition above 1e8) has no
+    modal form (None): its response is then solved per frequency."""
+    if a.shape[0] == 0:
+        return np.zeros(0, dtype=complex), np.zeros(0, dtype=complex), complex(d)
     poles, vectors = np.linalg.eig(a)
     if not np.linalg.cond(vectors) < _MAX_EIGENVECTOR_CONDITION:
-        return lambda theta: _frequency_response(a, b, c, d, theta)
+        return None
     residues = np.ascontiguousarray((c @ vectors) * np.linalg.solve(vectors, b.astype(complex)))
-    poles = np.ascontiguousarray(poles, dtype=complex)
-    offset = complex(d)
-
-    def response(theta):
-        return _modal_sum(np.ascontiguousarray(theta, dtype=float), poles, residues, offset)
-
-    return response
+    return np.ascontiguousarray(poles, dtype=complex), residues, complex(d)
 
 
 @jit
-def _modal_sum(theta, poles, residues, offset):
-    """``sum_i r_i / (e^{j theta} - p_i) + offset`` at each ``theta``: compiled, as numpy's
-    temporaries over the ~4500-point grid cost 0.5 ms per response, the bulk of a decision
+def _modal_response(z, poles, residues, offset):
+    """``sum_i r_i / (z - p_i) + offset`` at one point ``z``."""
+    total = offset
+    for i in range(poles.size):
+        total += residues[i] / (z - poles[i])
+    return total
+
+
+@jit
+def _modal_return_difference(theta, law_poles, law_residues, law_offset, plant_poles,
+                             plant_residues, plant_offset):
+    """``|1 - K_y(e^{j theta}) P(e^{j theta})|`` at each ``theta``, both in modal form:
+    compiled, as numpy's temporaries over the ~4500-point grid cost 0.5 ms per response
     (docs/performance.md)."""
-    out = np.empty(theta.size, dtype=np.complex128)
+    out = np.empty(theta.size)
     for k in range(theta.size):
         z = complex(math.cos(theta[k]), math.sin(theta[k]))
-        total = offset
-        for i in range(poles.size):
-            total += residues[i] / (z - poles[i])
-        out[k] = total
+        out[k] = abs(1.0 - _modal_response(z, law_poles, law_residues, law_offset)
+                     * _modal_response(z, plant_poles, plant_residues, plant_offset))
     return out
+
+
+@jit
+def _golden_minimum(lo, hi, xatol, law_poles, law_residues, law_offset, plant_poles,
+                    plant_residues, plant_offset):
+    """``(theta, |1 - K_y P|)`` at the smallest return difference on ``[lo, hi]``, by
+    golden-section search to ``xatol`` (the bracket is the grid minimum's two neighbours, so
+    it holds one minimum)."""
+    ratio = (math.sqrt(5.0) - 1.0) / 2.0
+    point = np.empty(1)
+    a, b = lo, hi
+    c, d = b - ratio * (b - a), a + ratio * (b - a)
+    point[0] = c
+    fc = _modal_return_difference(point, law_poles, law_residues, law_offset, plant_poles,
+                                  plant_residues, plant_offset)[0]
+    point[0] = d
+    fd = _modal_return_difference(point, law_poles, law_residues, law_offset, plant_poles,
+                                  plant_residues, plant_offset)[0]
+    while b - a > xatol:
+        if fc < fd:
+            b, d, fd = d, c, fc
+            c = b - ratio * (b - a)
+            point[0] = c
+            fc = _modal_return_difference(point, law_poles, law_residues, law_offset,
+                                          plant_poles, plant_residues, plant_offset)[0]
+        else:
+            a, c, fc = c, d, fd
+            d = a + ratio * (b - a)
+            point[0] = d
+            fd = _modal_return_difference(point, law_poles, law_residues, law_offset,
+                                          plant_poles, plant_residues, plant_offset)[0]
+    return (c, fc) if fc < fd else (d, fd)
 
 
 def warm_up() -> None:
     """Compile (or load from numba's cache) the check's compiled part, so that the first
     decision does not pay for it."""
-    _modal_sum(np.ones(2), np.zeros(1, dtype=complex), np.ones(1, dtype=complex), 0j)
+    form = (np.zeros(1, dtype=complex), np.ones(1, dtype=complex), 0j)
+    _modal_return_difference(np.ones(2), *form, *form)
+    _golden_minimum(0.5, 1.0, 1e-3, *form, *form)
 
 
 def _frequency_grid(poles: np.ndarray) -> np.ndarray:
     """A log grid over ``(0, pi]`` refined around every lightly damped pole's angle."""
-    pieces = [np.pi * np.logspace(-_GRID_DECADES, 0, _GRID_POINTS)]
-    offsets = np.linspace(-_POLE_GRID_HALF_WIDTHS, _POLE_GRID_HALF_WIDTHS, _POLE_GRID_POINTS)
+    pieces = [_BASE_GRID]
+    offsets = _POLE_GRID_OFFSETS
     for pole in poles:
         angle = abs(np.angle(pole))
         if 0.0 < angle < np.pi and abs(pole) > 0.0:
@@ -250,24 +287,34 @@ def check_plant_loop(scheme: str, params, plant: ModalPlant, daq: DaqChain, *,
                                 f"predicted closed loop is unstable: spectral radius "
                                 f"{spectral_radius:.6f} >= 1 (pole at {worst_hz:.0f} Hz)")
 
-    plant_response = _response_function(a, chain.b_u, chain.c, 0.0)
-    law_response = _response_function(a_c, b_c[:, 1], c_c, d_c[1])
-
-    def return_difference(theta):
-        return np.abs(1.0 - law_response(theta) * plant_response(theta))
-
     open_poles = np.concatenate([np.linalg.eigvals(a), np.linalg.eigvals(a_c)])
     theta = _frequency_grid(np.concatenate([open_poles, closed_poles]))
-    distance = return_difference(theta)
+    law = _modal_form(a_c, b_c[:, 1], c_c, d_c[1])
+    plant_form = _modal_form(a, chain.b_u, chain.c, 0.0)
+    modal = law is not None and plant_form is not None
+    if modal:
+        distance = _modal_return_difference(theta, *law, *plant_form)
+    else:
+        distance = np.abs(1.0 - _frequency_response(a_c, b_c[:, 1], c_c, d_c[1], theta)
+                          * _frequency_response(a, chain.b_u, chain.c, 0.0, theta))
     i = int(np.argmin(distance))
     lo, hi = theta[max(i - 1, 0)], theta[min(i + 1, theta.size - 1)]
     best_theta, modulus_margin = float(theta[i]), float(distance[i])
-    if hi > lo:
-        refined = scipy.optimize.minimize_scalar(
-            lambda t: float(return_difference(np.array([t]))[0]), bounds=(lo, hi),
-            method="bounded", options={"xatol": 1e-12 * max(hi, 1.0)})
-        if refined.fun < modulus_margin:
-            best_theta, modulus_margin = float(refined.x), float(refined.fun)
+    if modal and hi > lo:
+        refined_theta, refined = _golden_minimum(lo, hi, 1e-12 * max(hi, 1.0), *law,
+                                                 *plant_form)
+        if refined < modulus_margin:
+            best_theta, modulus_margin = float(refined_theta), float(refined)
+    elif hi > lo:    # no modal form: two rounds of a dense local grid, solved per frequency
+        for _ in range(2):
+            local = np.linspace(lo, hi, _LOCAL_GRID_POINTS)
+            local_distance = np.abs(
+                1.0 - _frequency_response(a_c, b_c[:, 1], c_c, d_c[1], local)
+                * _frequency_response(a, chain.b_u, chain.c, 0.0, local))
+            j = int(np.argmin(local_distance))
+            if local_distance[j] < modulus_margin:
+                best_theta, modulus_margin = float(local[j]), float(local_distance[j])
+            lo, hi = local[max(j - 1, 0)], local[min(j + 1, local.size - 1)]
     margin_hz = best_theta / (2.0 * math.pi * sample_time_s)
     if modulus_margin < min_modulus_margin:
         return StabilityVerdict(False, spectral_radius, modulus_margin, margin_hz,

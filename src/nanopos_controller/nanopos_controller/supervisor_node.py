@@ -11,7 +11,9 @@ from __future__ import annotations
 import numpy as np
 from rclpy.node import Node
 
+from nanopos_common.acks import wait_for_acks
 from nanopos_common.entry import run_node
+from nanopos_common.matching import serve_endpoints_matched
 from nanopos_common.params import declare_schema
 from nanopos_common.qos import BLOCKS, EVENTS, LATCHED
 from nanopos_interfaces.msg import ParameterEstimate, SensorBlock, SupervisorMode
@@ -37,6 +39,7 @@ class Supervisor(Node):
         self.blocks: dict[int, SensorBlock] = {}
         self.estimates: dict[int, ParameterEstimate] = {}
         self.next_block = None
+        serve_endpoints_matched(self)
 
     def _on_block(self, msg: SensorBlock):
         self.blocks[msg.block] = msg
@@ -72,6 +75,10 @@ class Supervisor(Node):
             if decision.reason:
                 self.get_logger().info(f"block {block.block}: {decision.reason}")
             self.next_block += 1
+
+    def close(self):
+        """Wait until the reliable readers have every mode published."""
+        wait_for_acks(self, (self.mode_pub,))
 
 
 def main(args=None):

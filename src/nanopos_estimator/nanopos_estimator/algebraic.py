@@ -84,6 +84,23 @@ zeta, excitation or misfit check, and ``lambda_1 = lambda_2 = 0.5``, ``delta = 1
 paper does not print its constants; these put the floor of ``S(1) = X(1)`` at the 21st EWMA
 update, the 21 samples of the 1.05 ms minimum in its Table II at a 50 us sample time. Every
 setting can be overridden on its own, so each departure can be measured separately.
+
+The moving-window criterion (``convergence="moving_window"``)
+--------------------------------------------------------------
+Seed 000 compares eq. 14 (Fig. 4) with the criterion of its ref. [17], which it calls the most
+efficient of the earlier ones. Read here as: eq. 14 with ``Z`` the mean and ``S`` the population
+standard deviation (``ddof = 0``) of the last ``W = window_samples`` raw estimates of eq. 11,
+held per parameter in a circular buffer (slot ``(i - 1) mod W`` for the i-th estimate of the
+window) and computed two-pass; tested only once the buffer is full (``i >= W``); an accepted
+window reports the buffer means (eq. 15). The zeta check uses the same window on zeta; the
+filters, least squares and refusal checks are shared, so both criteria see the same estimates.
+The EWMA keeps 2 numbers per parameter, the window 3 W in all: the paper's "less memory".
+
+``variant="fast"`` is the refined method with this criterion, ``W = 11``, ``delta = 3.5e-3``
+and no zeta tolerance: the most accurate setting of the sweep in
+``scripts/reproduce_seed000_pareto.py`` whose mean operation time on the 60 dB step is within
+one period of the 716 Hz mode (docs/algebraic_estimator.md gives its figures and its price:
+zeta and the triangle's worst case are several times worse than the default's).
 """
 from __future__ import annotations
 
@@ -93,8 +110,9 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["AlgebraicSettings", "AlgebraicEstimator", "Estimate", "RunningValues",
-           "estimate_parameters", "make_settings", "VARIANTS"]
+__all__ = ["AlgebraicSettings", "AlgebraicEstimator", "ConvergenceTrace", "Estimate",
+           "RunningValues", "convergence_trace", "estimate_parameters", "make_settings",
+           "VARIANTS", "MAX_WINDOW_SAMPLES"]
 
 # --- per-sample kernel --------------------------------------------------------------------
 # Float state layout.
@@ -134,6 +152,7 @@ _CAUSE_NAMES = ("accepted", "timeout", "unexcited", "misfit", "non_finite", "req
 (_OUT_SAMPLE, _OUT_OMEGA, _OUT_SIGMA, _OUT_ZETA, _OUT_N, _OUT_RATIO, _OUT_MISFIT,
  _OUT_EXCITATION) = range(8)
 _N_OUT = 8
+_N_TRACE = 6         # columns of the per-sample trace (see _estimate_block)
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -227,6 +246,19 @@ def _signed_root(x):
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
+def _window_moments(values, count):
+    """Mean and population variance (``ddof = 0``) of ``values[:count]``, two-pass."""
+    total = 0.0
+    for j in range(count):
+        total += values[j]
+    mean = total / count
+    spread = 0.0
+    for j in range(count):
+        spread += (values[j] - mean) ** 2
+    return mean, spread / count
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _open_window(state, istate):
     for j in range(_WINDOW_FIRST, _WINDOW_LAST):
         state[j] = 0.0
@@ -243,13 +275,17 @@ def _reinitiate(state, istate, cause, sample):
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _estimate_block(u, y, weights, int_settings, state, istate, out):
-    """Run the estimator over one block, updating ``state``/``istate`` in place.
+def _estimate_block(u, y, weights, int_settings, state, istate, out, ring, trace):
+    """Run the estimator over one block, updating ``state``/``istate`` (and ``ring``) in place.
 
     ``weights = [lambda_1, lambda_2, delta, max_misfit, zeta_tolerance, min_excitation]``
     (negative: check off); ``int_settings = [T_r in samples, Adams-Moulton (1) or trapezoidal
-    (0), zero-order (1) or linear (0) input hold, integration order]``. Accepted estimates go
-    to the rows of ``out``; returns their number.
+    (0), zero-order (1) or linear (0) input hold, integration order, criterion (0: EWMA/EWMSTD
+    of eqs. 12-13, 1: moving window), window length W]``. ``ring`` (3 x W) is the circular
+    buffer of the moving window, ``i - 1`` modulo W being the slot of the i-th estimate of the
+    window. Accepted estimates go to the rows of ``out``; returns their number. If ``trace``
+    has a row per sample, each sample's ``[window n, omega_n, sigma, zeta (eq. 11), criterion
+    centre of omega_n, S / |Z|]`` goes there (NaN where undefined), per-sample units.
     """
     lambda_1, lambda_2, delta = weights[0], weights[1], weights[2]
     max_misfit, zeta_tolerance, min_excitation = weights[3], weights[4], weights[5]
@@ -257,6 +293,9 @@ def _estimate_block(u, y, weights, int_settings, state, istate, out):
     adams_moulton = int_settings[1] == 1
     zero_order = int_settings[2] == 1
     order = int_settings[3]
+    moving = int_settings[4] == 1
+    width = int_settings[5]
+    tracing = trace.shape[0] > 0
     ym = state[_M:_M + 6]
     um = state[_U:_U + 6]
     s = _SUM
@@ -264,6 +303,9 @@ def _estimate_block(u, y, weights, int_settings, state, istate, out):
     for k in range(u.shape[0]):
         uk = u[k]
         yk = y[k]
+        if tracing:
+            for j in range(_N_TRACE):
+                trace[k, j] = math.nan
         sample = istate[_SAMPLE]
         istate[_SAMPLE] = sample + 1
         if not (math.isfinite(uk) and math.isfinite(yk)):
@@ -280,6 +322,8 @@ def _estimate_block(u, y, weights, int_settings, state, istate, out):
             n = istate[_N] + 1
             istate[_N] = n
             t = float(n)
+            if tracing:
+                trace[k, 0] = n
             _integrate_moments(state, uk, yk, t, istate[_HISTORY], adams_moulton, zero_order,
                                order)
             # The filters of eq. 7 (order 2) or their order-nu generalisation.
@@ -316,7 +360,23 @@ def _estimate_block(u, y, weights, int_settings, state, istate, out):
                 x_zeta = b / (2.0 * _signed_root(a * c))
                 i = istate[_COUNT] + 1
                 istate[_COUNT] = i
-                if i == 1:
+                if moving:
+                    # The moving-window criterion of the paper's ref. [17]: mean and standard
+                    # deviation of the last W estimates, from a circular buffer.
+                    slot = (i - 1) % width
+                    ring[0, slot] = x_omega
+                    ring[1, slot] = x_sigma
+                    ring[2, slot] = x_zeta
+                    filled = min(i, width)
+                    mean_omega, var_omega = _window_moments(ring[0], filled)
+                    mean_sigma, _ = _window_moments(ring[1], filled)
+                    mean_zeta, var_zeta = _window_moments(ring[2], filled)
+                    state[_Z_OMEGA] = mean_omega
+                    state[_S2_OMEGA] = var_omega
+                    state[_Z_SIGMA] = mean_sigma
+                    state[_Z_ZETA] = mean_zeta
+                    state[_S2_ZETA] = var_zeta
+                elif i == 1:
                     state[_Z_OMEGA] = x_omega
                     state[_S2_OMEGA] = x_omega * x_omega
                     state[_Z_SIGMA] = x_sigma
@@ -335,7 +395,14 @@ def _estimate_block(u, y, weights, int_settings, state, istate, out):
                 # Eq. 14, with the optional zeta condition.
                 ratio = math.sqrt(state[_S2_OMEGA]) / abs(state[_Z_OMEGA])  # inf if Z = 0
                 converged = (ratio <= delta and state[_Z_OMEGA] > 0.0 and state[_Z_SIGMA] > 0.0
-                             and state[_Z_ZETA] > 0.0)
+                             and state[_Z_ZETA] > 0.0 and (not moving or i >= width))
+                if tracing:
+                    trace[k, 1] = x_omega
+                    trace[k, 2] = x_sigma
+                    trace[k, 3] = x_zeta
+                    if not moving or i >= width:   # a partial window is not tested
+                        trace[k, 4] = state[_Z_OMEGA]
+                        trace[k, 5] = ratio
                 if converged and zeta_tolerance >= 0.0:
                     converged = math.sqrt(state[_S2_ZETA]) <= zeta_tolerance * state[_Z_ZETA]
             if converged:
@@ -378,14 +445,24 @@ def _estimate_block(u, y, weights, int_settings, state, istate, out):
 # --- settings -----------------------------------------------------------------------------
 VARIANTS = {
     "refined": dict(integration="adams_moulton", input_hold="zero_order", integration_order=3,
+                    convergence="ewma", window_samples=12,
                     ewma_weight=0.2, ewmstd_weight=0.35, tolerance=2e-3, zeta_tolerance=0.2,
                     min_excitation=3e-4, max_misfit=3e-3),
     "paper": dict(integration="trapezoidal", input_hold="linear", integration_order=2,
+                  convergence="ewma", window_samples=12,
                   ewma_weight=0.5, ewmstd_weight=0.5, tolerance=1e-3, zeta_tolerance=None,
                   min_excitation=None, max_misfit=None),
 }
+# "fast": the most accurate setting whose mean operation time on the 60 dB step is within one
+# period of the X axis's 716 Hz mode, picked (and checked) by scripts/reproduce_seed000_pareto.py:
+# the refined filters and checks with the moving window of ref. [17], W = 11, delta = 3.5e-3,
+# no zeta tolerance. Its figures and its price: docs/algebraic_estimator.md.
+VARIANTS["fast"] = dict(VARIANTS["refined"], convergence="moving_window", window_samples=11,
+                        tolerance=3.5e-3, zeta_tolerance=None)
 _INTEGRATION_RULES = ("trapezoidal", "adams_moulton")
 _INPUT_HOLDS = ("linear", "zero_order")
+_CONVERGENCE_RULES = ("ewma", "moving_window")
+MAX_WINDOW_SAMPLES = 4096
 
 
 @dataclasses.dataclass(frozen=True)
@@ -397,6 +474,8 @@ class AlgebraicSettings:
     integration: str
     input_hold: str
     integration_order: int
+    convergence: str
+    window_samples: int
     ewma_weight: float
     ewmstd_weight: float
     tolerance: float
@@ -432,8 +511,10 @@ def make_settings(*, variant: str = "refined", reset_time_s: float = 0.015,
 
     Parameters
     ----------
-    variant : {"refined", "paper"}
-        ``"paper"`` is seed 000, Sec. II as printed; ``"refined"`` the default departures.
+    variant : {"refined", "paper", "fast"}
+        ``"paper"`` is seed 000, Sec. II as printed; ``"refined"`` the default departures;
+        ``"fast"`` the refined method with the moving window tuned to converge within one
+        period (see the module docstring).
     reset_time_s : float
         T_r: a window that has not converged after this time is abandoned (Sec. II-B).
     integration : {"adams_moulton", "trapezoidal"}
@@ -442,8 +523,18 @@ def make_settings(*, variant: str = "refined", reset_time_s: float = 0.015,
         How ``u`` behaves between samples when its moments are integrated.
     integration_order : int
         The power ``nu`` of ``s**-nu`` in eq. 4 (2 in the paper; 2, 3 or 4).
+    convergence : {"ewma", "moving_window"}
+        The convergence criterion. ``"ewma"``: eq. 14 on the EWMA and EWMSTD of eqs. 12-13
+        (the paper's). ``"moving_window"``: the criterion of the paper's ref. [17], eq. 14
+        with ``Z`` and ``S`` the mean and standard deviation (``ddof = 0``) of the last
+        ``window_samples`` estimates of eq. 11, held in a circular buffer, tested once the
+        buffer is full; an accepted window reports the buffer's means (eq. 15).
+    window_samples : int
+        W, the moving window's length in estimates (samples), 2..4096; used only by
+        ``convergence="moving_window"``.
     ewma_weight, ewmstd_weight : float
-        lambda_1 of eq. 12 and lambda_2 of eq. 13, in (0, 1].
+        lambda_1 of eq. 12 and lambda_2 of eq. 13, in (0, 1]; used only by
+        ``convergence="ewma"``.
     tolerance : float
         delta of eq. 14.
     zeta_tolerance : float or None
@@ -475,12 +566,19 @@ def make_settings(*, variant: str = "refined", reset_time_s: float = 0.015,
     if (isinstance(order, bool) or not isinstance(order, (int, np.integer))
             or order not in (2, 3, 4)):
         raise ValueError(f"integration_order={order!r}: must be the integer 2, 3 or 4")
+    width = values["window_samples"]
+    if (isinstance(width, bool) or not isinstance(width, (int, np.integer))
+            or not 2 <= width <= MAX_WINDOW_SAMPLES):
+        raise ValueError(f"window_samples={width!r}: must be an integer in "
+                         f"2..{MAX_WINDOW_SAMPLES}")
     return AlgebraicSettings(
         variant=variant,
         reset_time_s=_number("reset_time_s", reset_time_s),
         integration=_choice("integration", values["integration"], _INTEGRATION_RULES),
         input_hold=_choice("input_hold", values["input_hold"], _INPUT_HOLDS),
         integration_order=int(order),
+        convergence=_choice("convergence", values["convergence"], _CONVERGENCE_RULES),
+        window_samples=int(width),
         ewma_weight=_number("ewma_weight", values["ewma_weight"], upper=1.0),
         ewmstd_weight=_number("ewmstd_weight", values["ewmstd_weight"], upper=1.0),
         tolerance=_number("tolerance", values["tolerance"]),
@@ -575,9 +673,16 @@ class AlgebraicEstimator:
             -1.0 if s.max_misfit is None else s.max_misfit,
             -1.0 if s.zeta_tolerance is None else s.zeta_tolerance,
             -1.0 if s.min_excitation is None else s.min_excitation])
+        moving = s.convergence == "moving_window"
+        if moving and s.window_samples + 2 > n_reset:
+            raise ValueError(f"window_samples={s.window_samples!r}: the moving window must fill "
+                             f"within reset_time_s={s.reset_time_s:g} s ({n_reset} samples of "
+                             f"{self.sample_time_s:g} s)")
         self._int_settings = np.array([
             n_reset, _INTEGRATION_RULES.index(s.integration), _INPUT_HOLDS.index(s.input_hold),
-            s.integration_order], dtype=np.int64)
+            s.integration_order, _CONVERGENCE_RULES.index(s.convergence), s.window_samples],
+            dtype=np.int64)
+        self._ring = np.zeros((3, s.window_samples if moving else 1))
         self._state = np.zeros(_N_FLOAT_STATE)
         self._istate = np.zeros(_N_INT_STATE, dtype=np.int64)
         self._istate[_N] = -1
@@ -654,9 +759,12 @@ class AlgebraicEstimator:
         if u.ndim != 1 or y.ndim != 1 or u.shape != y.shape:
             raise ValueError(f"u and y must be 1-D arrays of equal length, got shapes "
                              f"{u.shape} and {y.shape}")
+        return self._update(u, y, _NO_TRACE)
+
+    def _update(self, u, y, trace) -> list[Estimate]:
         out = np.empty((u.shape[0] // 3 + 1, _N_OUT))
         n_out = _estimate_block(u, y, self._weights, self._int_settings, self._state,
-                                self._istate, out)
+                                self._istate, out, self._ring, trace)
         h = self.sample_time_s
         return [Estimate(time_s=float(row[_OUT_SAMPLE] * h), sample_index=int(row[_OUT_SAMPLE]),
                          omega_n_rad_s=float(row[_OUT_OMEGA] / h),
@@ -665,6 +773,65 @@ class AlgebraicEstimator:
                          convergence_ratio=float(row[_OUT_RATIO]), misfit=float(row[_OUT_MISFIT]),
                          excitation=float(row[_OUT_EXCITATION]))
                 for row in out[:n_out].tolist()]
+
+
+_NO_TRACE = np.empty((0, _N_TRACE))
+
+
+@dataclasses.dataclass(frozen=True)
+class ConvergenceTrace:
+    """Per-sample view of a record's estimation windows (:func:`convergence_trace`).
+
+    Attributes
+    ----------
+    time_s : numpy.ndarray
+        Sample times from the first sample.
+    window_time_s : numpy.ndarray
+        ``n T_s`` inside the open window (NaN outside one).
+    omega_n_rad_s, sigma, zeta : numpy.ndarray
+        The raw estimates of eq. 11 at each sample (NaN while the 3 x 3 system of eq. 10 is
+        not solvable).
+    centre_omega_n_rad_s : numpy.ndarray
+        The criterion's ``Z_omega_n``: the EWMA of eq. 12 or the moving window's mean (NaN
+        until the window holds W estimates).
+    ratio : numpy.ndarray
+        ``S_omega_n / |Z_omega_n|`` of eq. 14 under the chosen criterion (NaN likewise).
+    estimates : list of Estimate
+        The estimates accepted over the record, as :meth:`AlgebraicEstimator.update` gives
+        them.
+    """
+
+    time_s: np.ndarray
+    window_time_s: np.ndarray
+    omega_n_rad_s: np.ndarray
+    sigma: np.ndarray
+    zeta: np.ndarray
+    centre_omega_n_rad_s: np.ndarray
+    ratio: np.ndarray
+    estimates: list
+
+
+def convergence_trace(u, y, sample_time_s: float, **settings) -> ConvergenceTrace:
+    """One estimator pass over a record that also keeps every sample's running values.
+
+    The same kernel as :meth:`AlgebraicEstimator.update` (so the estimates are identical),
+    writing eq. 11's raw estimates and eq. 14's ratio per sample: this is what seed 000,
+    Fig. 4 plots. To watch one window run on, give a ``tolerance`` nothing meets and a long
+    ``reset_time_s``.
+    """
+    estimator = AlgebraicEstimator(sample_time_s, **settings)
+    u = np.ascontiguousarray(u, dtype=np.float64)
+    y = np.ascontiguousarray(y, dtype=np.float64)
+    if u.ndim != 1 or y.ndim != 1 or u.shape != y.shape:
+        raise ValueError(f"u and y must be 1-D arrays of equal length, got shapes "
+                         f"{u.shape} and {y.shape}")
+    trace = np.empty((u.shape[0], _N_TRACE))
+    estimates = estimator._update(u, y, trace)
+    h = estimator.sample_time_s
+    return ConvergenceTrace(time_s=np.arange(u.shape[0]) * h, window_time_s=trace[:, 0] * h,
+                            omega_n_rad_s=trace[:, 1] / h, sigma=trace[:, 2] / h,
+                            zeta=trace[:, 3].copy(), centre_omega_n_rad_s=trace[:, 4] / h,
+                            ratio=trace[:, 5].copy(), estimates=estimates)
 
 
 def estimate_parameters(u, y, sample_time_s: float, **settings) -> list[Estimate]:

@@ -66,6 +66,7 @@ class BlockEstimator:
         if self.estimator is None or sample_time_s != self.sample_time_s:
             self.estimator = make_estimator(self.method, self.settings, sample_time_s)
             self.sample_time_s = sample_time_s
+            self._restart_counts = self.estimator.restart_counts
 
     def answer(self, block: int, first_sample: int, sample_time_s: float, mode: int,
                actuator_v, sensor_v) -> Answer:
@@ -87,12 +88,14 @@ class BlockEstimator:
             self.reset(f"block {block} has {len(u)} actuator and {len(y)} sensor samples")
             self._ensure(sample_time_s)
         else:
-            before = self.estimator.restart_counts
+            restarts = self.estimator.restarts
+            before = self._restart_counts
             estimates = self.estimator.update(u, y)
-            after = self.estimator.restart_counts
-            if any(after[k] > before[k] for k in after if k not in _ROUTINE_RESTARTS) \
-                    and not self.pending_reason:
-                self.pending_reason = self.estimator.last_reset_reason
+            if self.estimator.restarts != restarts:   # the per-cause counts only then
+                after = self._restart_counts = self.estimator.restart_counts
+                if any(after[k] > before[k] for k in after if k not in _ROUTINE_RESTARTS) \
+                        and not self.pending_reason:
+                    self.pending_reason = self.estimator.last_reset_reason
         accepted = estimates[-1] if estimates else None
         if accepted is not None and not all(math.isfinite(v) and v > 0 for v in (
                 accepted.omega_n_rad_s, accepted.sigma, accepted.zeta)):

@@ -11,12 +11,13 @@ from __future__ import annotations
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.duration import Duration
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
+from nanopos_common.acks import wait_for_acks
 from nanopos_common.diagnostics import diagnostic_array
 from nanopos_common.entry import run_node
+from nanopos_common.matching import serve_endpoints_matched
 from nanopos_common.params import declare_schema, parameter_values
 from nanopos_common.qos import BLOCKS, DEFAULT, EVENTS
 from nanopos_common.stamps import stamp
@@ -45,6 +46,7 @@ class Estimator(Node):
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "diagnostics", DEFAULT)
         self.create_subscription(SensorBlock, "sensor", self._on_block, BLOCKS)
         self.create_service(Trigger, "~/reset", self._on_reset)
+        serve_endpoints_matched(self)
         self.last_stamp, self.last_answer = Time(), None
 
     def _on_parameters_set(self, _parameters):
@@ -84,10 +86,9 @@ class Estimator(Node):
              "last_reason": answer.reason if answer else ""}))
 
     def close(self):
-        """Report the final counts, then let reliable subscribers take what is queued."""
+        """Report the final counts, then wait until the reliable readers have everything."""
         self._publish_diagnostics()
-        for publisher in (self.estimate_pub, self.diagnostics_pub):
-            publisher.wait_for_all_acked(Duration(seconds=5.0))
+        wait_for_acks(self, (self.estimate_pub, self.diagnostics_pub))
 
 
 def main(args=None):

@@ -1,9 +1,10 @@
 """The ``rig`` node: the lab's real-time target, publishing the sample loop block by block.
 
 It owns the sample loop (``sample_loop.SampleLoop``) and never waits on ROS inside a block.
-Between blocks it publishes ``sensor``, ``scalars`` (the block's last samples and tracking
-error, for live plotters), ``truth`` (on change) and ``/clock``, applies the tunings
-and modes that arrived, and paces itself (DESIGN.md, Pacing):
+Between blocks it publishes ``sensor`` (every block), ``truth`` (on change), and ``/clock``
+and ``scalars`` (the last samples and the tracking error since the previous ``scalars``, for
+live plotters) at most every ``clock_period_s`` / ``scalars_period_s`` of simulated time; it
+applies the tunings and modes that arrived, and paces itself (DESIGN.md, Pacing):
 
 - ``lockstep``: after block k it waits until each peer in ``lockstep_peers`` has answered block
   k (the controller only when estimate k converged). A peer silent for ``lockstep_timeout_s`` is
@@ -11,36 +12,58 @@ and modes that arrived, and paces itself (DESIGN.md, Pacing):
 - ``realtime``: block k goes out at ``t0 + (k + 1) * block length``; a block finished after its
   deadline is a deadline miss, counted and published in diagnostics.
 - ``fast``: free running.
+
+Before block 0 it waits until every lockstep peer and every node named in
+``wait_for_readers`` has matched the run's publishers (``nanopos_common.matching``); a named
+reader still missing after ``startup_timeout_s`` stops the rig with an error, since the run
+it asked to hear would be incomplete. At the end it waits for its readers' acknowledgements
+(``nanopos_common.acks``).
 """
 from __future__ import annotations
 
 import array
+import math
 import time
 
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rclpy.duration import Duration
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
+from nanopos_common.acks import wait_for_acks
 from nanopos_common.diagnostics import diagnostic_array
-from nanopos_common.entry import make_executor, run_node, stop_requested
+from nanopos_common.entry import StartupError, make_executor, run_node, stop_requested
+from nanopos_common.matching import (SERVICE, node_fqn, publishers_unmatched,
+                                     subscriptions_unmatched)
 from nanopos_common.params import declare_schema
 from nanopos_common.qos import BLOCKS, DEFAULT, EVENTS, LATCHED
 from nanopos_common.stamps import stamp
 from nanopos_controller.kernels import get_law
 from nanopos_interfaces.msg import (BlockScalars, ControllerTuning, ModalParameters,
                                     ParameterEstimate, SensorBlock, SupervisorMode)
+from nanopos_interfaces.srv import EndpointsMatched
 
 from .rig_settings import RIG_PARAMETERS, RUNTIME_PARAMETERS, build_loop, rig_settings
 
-__all__ = ["Rig", "main", "ACK_WAIT_S"]
+__all__ = ["Rig", "main"]
 
-ACK_WAIT_S = 5.0   # at shutdown, how long reliable subscribers may take to acknowledge
 STOP_CHECK_S = 0.1   # the lockstep wait looks for a stop request and its time-out this often
+MATCH_POLL_S = 0.02  # before block 0, how often the peers and readers are asked again
+# what each lockstep peer publishes, relative to the axis namespace
+PEER_TOPICS = {"estimator": ("estimate", "diagnostics"), "controller": ("tuning", "diagnostics"),
+               "supervisor": ("mode",)}
+ANSWER_TOPICS = {"estimator": "estimate", "supervisor": "mode", "controller": "tuning"}
+# what each lockstep peer reads of the rig's topics, whatever the graph shows of it yet
+PEER_READS = {"estimator": ("sensor",), "supervisor": ("sensor",), "controller": ()}
+RIG_TOPICS = ("sensor", "scalars", "truth", "/clock", "diagnostics")
 
+
+def _every_blocks(period_s: float, block_s: float) -> int:
+    """Publish every this many blocks to stay at most ``period_s`` apart (0: every block)."""
+    return max(1, math.floor(period_s / block_s + 1e-9))
 
 
 def _doubles(values: np.ndarray) -> array.array:
@@ -86,14 +109,19 @@ class Rig(Node):
         self.add_post_set_parameters_callback(self._on_parameters_set)
         self.executor_ = make_executor() if executor is None else executor
         self.executor_.add_node(self)
-        self.counts = {"blocks_published": 0, "tunings_applied": 0, "tunings_refused": 0,
-                       "mode_changes": 0, "deadline_misses": 0, "peer_timeouts": 0}
+        self.counts = {"blocks_published": 0, "clock_published": 0, "scalars_published": 0,
+                       "tunings_applied": 0, "tunings_refused": 0, "mode_changes": 0,
+                       "deadline_misses": 0, "peer_timeouts": 0}
         self.lockstep_wait_s = 0.0
         self.answers = None     # (block, Future) while the lockstep wait is on
         self.finished = False
         self.callbacks_run = 0
         self.started_wall_s = 0.0
         self.last_diagnostics_wall_s = 0.0
+        block_s = self.settings.block_size * self.settings.sample_time_s
+        self.clock_every = _every_blocks(self.settings.clock_period_s, block_s)
+        self.scalars_every = _every_blocks(self.settings.scalars_period_s, block_s)
+        self.error_square_sum_v2, self.error_count = 0.0, 0
         self.get_logger().info(
             f"rig: {self.settings.plant.n_modes}-mode plant, "
             f"{1 / self.settings.sample_time_s:g} Hz, blocks of {self.settings.block_size}, "
@@ -214,20 +242,96 @@ class Rig(Node):
             if self.callbacks_run == before:
                 return
 
+    def _peer_nodes(self) -> dict[str, list[str]]:
+        """Each lockstep peer's nodes: those publishing its answer topic (any name: a user's
+        own estimator is a peer as much as ours)."""
+        me = self.get_fully_qualified_name()
+        return {peer.name: sorted({node_fqn(i.node_namespace, i.node_name) for i in
+                                   self.get_publishers_info_by_topic(
+                                       self.resolve_topic_name(ANSWER_TOPICS[peer.name]))
+                                   if i.node_namespace.startswith("/")} - {me})
+                for peer in self._lockstep_peers()}
+
+    def _node_endpoints(self, fqn: str, kind: str) -> list[str]:
+        """The names of ``fqn``'s services or subscriptions in the graph (none while it is not
+        in it: the graph may list an endpoint before its node)."""
+        namespace, name = fqn.rsplit("/", 1)
+        lookup = {"services": self.get_service_names_and_types_by_node,
+                  "subscriptions": self.get_subscriber_names_and_types_by_node}[kind]
+        try:
+            return [topic for topic, _ in lookup(name, namespace or "/")]
+        except RCLError:
+            return []
+
+    def _offers_matching(self, fqn: str) -> bool:
+        return f"{fqn}/{SERVICE}" in self._node_endpoints(fqn, "services")
+
     def _wait_for_start(self):
-        wanted = self.get_parameter("wait_for_subscribers").value
+        """Wait until every lockstep peer has answered-topic publishers, the named readers and
+        the peers have matched every publisher of the run (they answer
+        ``~/endpoints_matched``; a peer that does not offer it is checked from the rig's side
+        only), and the rig's own publishers and subscriptions have matched theirs."""
         timeout_s = self.get_parameter("startup_timeout_s").value
+        me = self.get_fully_qualified_name()
+        named = list(self.settings.wait_for_readers)
+        clients, answers, pending = {}, {}, {}
         start = time.perf_counter()
-        topics = {"estimator": "estimate", "supervisor": "mode", "controller": "tuning"}
-        while time.perf_counter() - start < timeout_s and not stop_requested():
-            missing_peers = [p.name for p in self._lockstep_peers()
-                             if self.count_publishers(self.resolve_topic_name(topics[p.name])) == 0]
-            if self.sensor_pub.get_subscription_count() >= wanted and not missing_peers:
-                return
-            self.executor_.spin_once(timeout_sec=0.01)
-        self.get_logger().warning(
-            f"started without all subscribers/peers after {timeout_s:g} s: "
-            f"{self.sensor_pub.get_subscription_count()}/{wanted} sensor subscribers")
+        while not stop_requested():
+            missing = {}
+            peers = self._peer_nodes()
+            for peer, nodes in peers.items():
+                if not nodes:
+                    missing[peer] = f"no publisher of {ANSWER_TOPICS[peer]}"
+            pairs = [(self.resolve_topic_name(t), me) for t in RIG_TOPICS]
+            pairs += [(self.resolve_topic_name(t), node) for peer, nodes in peers.items()
+                      for node in nodes for t in PEER_TOPICS[peer]]
+            request = EndpointsMatched.Request(topics=[t for t, _ in pairs],
+                                               publishers=[p for _, p in pairs])
+            asked = named + [n for nodes in peers.values() for n in nodes
+                             if n not in named and self._offers_matching(n)]
+            reads: dict[str, list[str]] = {}
+            for reader in asked:
+                if reader not in clients:
+                    clients[reader] = self.create_client(EndpointsMatched, f"{reader}/{SERVICE}")
+                future = pending.get(reader)
+                if future is not None and future.done():
+                    answers[reader] = future.result()
+                    del pending[reader]
+                answer = answers.get(reader)
+                if answer is not None and answer.ready:
+                    reads[reader] = list(answer.reads)
+                    continue
+                if reader not in pending and clients[reader].service_is_ready():
+                    pending[reader] = clients[reader].call_async(request)
+                missing[reader] = answer.missing if answer is not None else "not seen"
+            mine = {self.resolve_topic_name(t) for t in RIG_TOPICS}
+            for peer, nodes in peers.items():
+                for node in nodes:    # what the role reads, and what the graph shows it reads
+                    seen = reads.get(node) if node in asked else [
+                        t for t in self._node_endpoints(node, "subscriptions") if t in mine]
+                    reads[node] = sorted(set(seen or []) | {self.resolve_topic_name(t) for t
+                                                            in PEER_READS[peer]})
+            own, _ = subscriptions_unmatched(self, [
+                (self.resolve_topic_name(ANSWER_TOPICS[peer]), node)
+                for peer, nodes in peers.items() for node in nodes])
+            own += publishers_unmatched(self, [(topic, reader) for reader, topics in
+                                               reads.items() for topic in topics])
+            if own:
+                missing[me] = "; ".join(own)
+            if not missing:
+                break
+            if time.perf_counter() - start > timeout_s:
+                text = "; ".join(f"{name}: {why}" for name, why in missing.items())
+                absent = [r for r in named if r in missing]
+                if absent:
+                    raise StartupError(f"not starting: after {timeout_s:g} s, readers "
+                                       f"{', '.join(absent)} have not matched the run ({text})")
+                self.get_logger().warning(f"starting without all peers matched after "
+                                          f"{timeout_s:g} s: {text}")
+                break
+            self.executor_.spin_once(timeout_sec=MATCH_POLL_S)
+        for client in clients.values():
+            self.destroy_client(client)
 
     def _publish_truth(self, change):
         omega, zeta, sigma = change.plant.arrays()
@@ -238,8 +342,9 @@ class Rig(Node):
         msg.header.frame_id = self.get_namespace()
         self.truth_pub.publish(msg)
 
-    def _publish_block(self, block):
-        """Truth changes, then the block (what the peers answer, so first), /clock, scalars."""
+    def _publish_block(self, block, last: bool):
+        """Truth changes, then the block (what the peers answer, so first), then ``/clock``
+        and ``scalars`` when their period is up (and after the last block)."""
         t_first_s = block.first_sample * self.loop.sample_time_s
         for change in block.plant_changes:
             self._publish_truth(change)
@@ -249,16 +354,23 @@ class Rig(Node):
                           actuator_v=_doubles(block.actuator_v), sensor_v=_doubles(block.sensor_v))
         msg.header.stamp = stamp(t_first_s)
         self.sensor_pub.publish(msg)
-        self.clock_pub.publish(Clock(clock=msg.header.stamp))
-        error = block.sensor_v - block.reference
-        scalars = BlockScalars(block=block.index, reference_v=float(block.reference[-1]),
-                               actuator_v=float(block.actuator_v[-1]),
-                               sensor_v=float(block.sensor_v[-1]),
-                               tracking_error_v=float(error[-1]),
-                               tracking_error_rms_v=float(np.sqrt(np.mean(error * error))))
-        scalars.header.stamp = stamp(t_first_s + (len(error) - 1) * self.loop.sample_time_s)
-        self.scalars_pub.publish(scalars)
         self.counts["blocks_published"] += 1
+        if last or (block.index + 1) % self.clock_every == 0:
+            self.clock_pub.publish(Clock(clock=msg.header.stamp))
+            self.counts["clock_published"] += 1
+        error = block.sensor_v - block.reference
+        self.error_square_sum_v2 += float(np.dot(error, error))
+        self.error_count += len(error)
+        if last or (block.index + 1) % self.scalars_every == 0:
+            scalars = BlockScalars(
+                block=block.index, reference_v=float(block.reference[-1]),
+                actuator_v=float(block.actuator_v[-1]), sensor_v=float(block.sensor_v[-1]),
+                tracking_error_v=float(error[-1]),
+                tracking_error_rms_v=math.sqrt(self.error_square_sum_v2 / self.error_count))
+            scalars.header.stamp = stamp(t_first_s + (len(error) - 1) * self.loop.sample_time_s)
+            self.scalars_pub.publish(scalars)
+            self.counts["scalars_published"] += 1
+            self.error_square_sum_v2, self.error_count = 0.0, 0
 
     def _publish_diagnostics(self, final: bool = False):
         now = time.perf_counter()
@@ -267,7 +379,8 @@ class Rig(Node):
         self.last_diagnostics_wall_s = now
         sim_s = self.loop.sample_index * self.loop.sample_time_s
         wall_s = max(now - self.started_wall_s, 1e-9)
-        values = dict(self.counts, scalars_published=self.counts["blocks_published"],
+        values = dict(self.counts, clock_period_s=f"{self.settings.clock_period_s:g}",
+                      scalars_period_s=f"{self.settings.scalars_period_s:g}",
                       sim_time_s=f"{sim_s:.6f}", wall_time_s=f"{wall_s:.3f}",
                       real_time_factor=f"{sim_s / wall_s:.3f}",
                       lockstep_wait_s=f"{self.lockstep_wait_s:.3f}",
@@ -301,7 +414,7 @@ class Rig(Node):
                     self.counts["deadline_misses"] += 1
                 while time.perf_counter() < deadline and not stop_requested():
                     self.executor_.spin_once(timeout_sec=max(0.0, deadline - time.perf_counter()))
-            self._publish_block(block)
+            self._publish_block(block, last=total > 0 and k == total - 1)
             if pacing == "lockstep":
                 self._wait_for_peers(block.index)
             else:
@@ -312,6 +425,7 @@ class Rig(Node):
             return    # stopped early: close() reports the counts
         self.clock_pub.publish(Clock(clock=stamp(self.loop.sample_index
                                                   * self.loop.sample_time_s)))
+        self.counts["clock_published"] += 1
         self._publish_diagnostics(final=True)
         self.finished = True
         self.get_logger().info(
@@ -319,15 +433,12 @@ class Rig(Node):
             f"{self.loop.sample_index * self.loop.sample_time_s:.3f} s simulated")
 
     def close(self):
-        """Report the final counts (also when stopped early), then give reliable subscribers
-        the chance to take everything before the process ends."""
+        """Report the final counts (also when stopped early), then wait until the reliable
+        readers have acknowledged everything."""
         if not self.finished:
             self._publish_diagnostics(final=True)
-        deadline = time.monotonic() + ACK_WAIT_S
-        for publisher in (self.sensor_pub, self.truth_pub, self.scalars_pub, self.clock_pub,
-                          self.diagnostics_pub):
-            left_s = max(0.0, deadline - time.monotonic())
-            publisher.wait_for_all_acked(Duration(nanoseconds=int(left_s * 1e9)))
+        wait_for_acks(self, (self.sensor_pub, self.truth_pub, self.scalars_pub, self.clock_pub,
+                             self.diagnostics_pub))
 
 
 def main(args=None):

@@ -2,25 +2,16 @@
 from __future__ import annotations
 
 import math
-import os
 import pathlib
 from typing import Mapping
 
 import yaml
 
+from nanopos_common.paths import config_dir
+
 from .modal import ModalPlant, Mode
 
-__all__ = ["config_dir", "load_plant", "plant_from_spec", "preset_names"]
-
-
-def config_dir() -> pathlib.Path:
-    """The project's ``config/`` folder: ``$NANOPOS_CONFIG``, else found above this source file."""
-    if os.environ.get("NANOPOS_CONFIG"):
-        return pathlib.Path(os.environ["NANOPOS_CONFIG"])
-    for parent in pathlib.Path(__file__).resolve().parents:
-        if (parent / "config" / "plants").is_dir():
-            return parent / "config"
-    raise FileNotFoundError("no config/plants folder found; set NANOPOS_CONFIG")
+__all__ = ["load_plant", "plant_from_spec", "preset_names"]
 
 
 def preset_names() -> list[str]:

@@ -11,7 +11,6 @@ import math
 from typing import Mapping, Sequence
 
 import numpy as np
-from scipy import signal
 
 __all__ = ["Reference", "Step", "Triangle", "Staircase", "Sine", "Chirp", "Constant", "Sum",
            "make_reference"]
@@ -144,11 +143,20 @@ class Chirp(Reference):
             raise ValueError(f"reference method must be linear or logarithmic, got {self.method!r}")
 
     def evaluate(self, time_s):
+        """``sin`` of the sweep's phase: ``2 pi (f0 t + (f1 - f0) t^2 / (2 T))`` (linear) or
+        ``2 pi f0 T / ln(f1 / f0) ((f1 / f0)^(t / T) - 1)`` (logarithmic), the definitions
+        of ``scipy.signal.chirp``, written out so that the rig needs no scipy.signal."""
         t = np.asarray(time_s, float) - self.start_s
         inside = (t >= 0.0) & (t <= self.duration_s)
-        sweep = signal.chirp(t, self.start_hz, self.duration_s, self.stop_hz, method=self.method,
-                             phi=-90.0)
-        return np.where(inside, self.amplitude_v * sweep, 0.0)
+        f0, f1, span_s = self.start_hz, self.stop_hz, self.duration_s
+        if self.method == "linear":
+            phase = 2.0 * np.pi * (f0 * t + 0.5 * (f1 - f0) / span_s * t * t)
+        elif f0 == f1:
+            phase = 2.0 * np.pi * f0 * t
+        else:
+            beta = span_s / np.log(f1 / f0)
+            phase = 2.0 * np.pi * beta * f0 * (np.power(f1 / f0, t / span_s) - 1.0)
+        return np.where(inside, self.amplitude_v * np.cos(phase - np.pi / 2.0), 0.0)
 
 
 @dataclasses.dataclass(frozen=True)

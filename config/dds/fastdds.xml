@@ -1,0 +1,25 @@
+<?xml version="1.0" encoding="UTF-8" ?>
+<!-- The nanopos graph's Fast DDS profile (FASTRTPS_DEFAULT_PROFILES_FILE, set by
+     scripts/env.sh and the launcher unless already set; docs/reliability.md). Everything else
+     stays at rmw_fastrtps' defaults, and the ROS QoS of each topic is applied on top.
+     - Writers heartbeat every 50 ms instead of 3 s: a node that ends learns within 50 ms that
+       its readers have everything (its shutdown waited up to 3 s a publisher).
+     - Participants announce themselves every 0.5 s instead of 3 s: a tool that joins a running
+       graph (nanopos topic list, node list) misses the nodes' first answer to its own
+       announcement (sent before it listens) and otherwise heard of them only 3 s later. -->
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <participant profile_name="nanopos_participant" is_default_profile="true">
+    <rtps>
+      <builtin>
+        <discovery_config>
+          <leaseAnnouncement><sec>0</sec><nanosec>500000000</nanosec></leaseAnnouncement>
+        </discovery_config>
+      </builtin>
+    </rtps>
+  </participant>
+  <data_writer profile_name="nanopos_writer" is_default_profile="true">
+    <times>
+      <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+    </times>
+  </data_writer>
+</profiles>

@@ -1,0 +1,247 @@
+#!/usr/bin/env python3
+"""The default scenario's speed from outside, against the floor rclpy itself sets.
+
+    source scripts/env.sh
+    python scripts/bench_default.py [--repeats 3] [--long 10] [--short 1] [--supervisor]
+                                    [--processes] [--floor-blocks 5000]
+
+Real-time factor from outside: ``nanopos launch default --duration LONG`` and ``--duration
+SHORT`` are timed as whole commands (start-up, shutdown and summary cancel in the difference):
+``RTF = (LONG - SHORT) / (wall_LONG - wall_SHORT)``. CPU per block: the CPU time of the
+graph's processes (what the launcher started, sampled with psutil until each ends), differenced
+the same way, over the extra blocks.
+
+The floor: one process, rclpy's EventsExecutor, the graph's nodes as bare rclpy nodes that do
+no work but move the same messages with the same QoS: per block a ``SensorBlock`` of the run's
+size to two readers (the estimator's typed subscription and the recorder's raw one), a
+``ParameterEstimate`` answer to the rig, the controller and the recorder, and ``/clock``,
+``scalars`` and ``ControllerTuning`` (to the rig and the recorder) as often per block as the
+long run recorded them, each block waited for in lockstep as the rig does. Its CPU per block is
+what any rclpy graph with this traffic costs; the ratio of the graph's to it says how much the
+nanopos code adds. ``--supervisor`` adds a POEDM supervisor to the scenario and a
+``SupervisorMode`` answer per block to the floor. The machine and its load are printed; tests
+never assert these figures (docs/performance.md).
+"""
+from __future__ import annotations
+
+import argparse
+import array
+import os
+import pathlib
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+import psutil
+import yaml
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from bench_graph import load, machine  # noqa: E402
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+TARGET_RTF = 2.0
+TARGET_RTF_SUPERVISOR = 1.5
+TARGET_FLOOR_RATIO = 1.3
+POLL_S = 0.05
+
+
+def scenario_file(folder: pathlib.Path, supervisor: bool) -> pathlib.Path:
+    """config/scenarios/default.yaml, with a supervisor section if asked."""
+    data = yaml.safe_load((ROOT / "config" / "scenarios" / "default.yaml").read_text())
+    if supervisor:
+        data["axes"]["x"]["supervisor"] = {}
+    path = folder / ("default_supervisor.yaml" if supervisor else "default.yaml")
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def timed_launch(scenario: pathlib.Path, duration_s: float, run_dir: pathlib.Path,
+                 processes: bool, domain_id: int) -> tuple[float, float]:
+    """Wall seconds of one ``nanopos launch`` as a whole command, and CPU seconds of the
+    graph's processes (the launcher's children: its own CPU, reading the recording for the
+    summary, is not the graph's), polled every ``POLL_S`` until each ends."""
+    command = [sys.executable, "-m", "nanopos_bringup.cli", "launch", str(scenario),
+               "--duration", str(duration_s), "--record", str(run_dir),
+               "--domain-id", str(domain_id)] + (["--processes"] if processes else [])
+    start = time.perf_counter()
+    launcher = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                text=True)
+    cpu_by_pid: dict[int, float] = {}
+    parent = psutil.Process(launcher.pid)
+    while launcher.poll() is None:
+        try:
+            children = parent.children(recursive=True)
+        except psutil.NoSuchProcess:
+            break
+        for child in children:
+            try:
+                times = child.cpu_times()
+                cpu_by_pid[child.pid] = times.user + times.system
+            except psutil.NoSuchProcess:
+                pass
+        time.sleep(POLL_S)
+    out = launcher.communicate()[0]
+    wall_s = time.perf_counter() - start
+    if launcher.returncode != 0:
+        raise SystemExit(f"launch failed ({launcher.returncode}):\n{out[-2000:]}")
+    return wall_s, sum(cpu_by_pid.values())
+
+
+def traffic(run_dir: pathlib.Path) -> dict:
+    """Messages per block of each topic in a recording (from its metadata.yaml)."""
+    info = yaml.safe_load((run_dir / "bag" / "metadata.yaml").read_text())
+    counts = {t["topic_metadata"]["name"]: t["message_count"]
+              for t in info["rosbag2_bagfile_information"]["topics_with_message_count"]}
+    blocks = counts["/x/sensor"]
+    return {topic: count / blocks for topic, count in counts.items()} | {"blocks": blocks}
+
+
+def rclpy_floor(n_blocks: int, per_block: dict, block_size: int, supervisor: bool) -> float:
+    """CPU seconds per block of bare rclpy nodes moving one block's messages in lockstep."""
+    import numpy as np
+    import rclpy
+    from rclpy.node import Node
+    from rclpy.task import Future
+    from rosgraph_msgs.msg import Clock
+
+    from nanopos_common.entry import make_executor
+    from nanopos_common.qos import BLOCKS, EVENTS, LATCHED
+    from nanopos_interfaces.msg import (BlockScalars, ControllerTuning, ParameterEstimate,
+                                        SensorBlock, SupervisorMode)
+
+    rclpy.init(args=["floor"])
+    executor = make_executor()
+    nodes = {name: Node(name, namespace="/x")
+             for name in ("rig", "estimator", "controller", "supervisor")}
+    nodes["recorder"] = Node("recorder")
+    for node in nodes.values():
+        executor.add_node(node)
+    rig, estimator, controller = nodes["rig"], nodes["estimator"], nodes["controller"]
+    recorder, supervisor_node = nodes["recorder"], nodes["supervisor"]
+    sensor_pub = rig.create_publisher(SensorBlock, "sensor", BLOCKS)
+    scalars_pub = rig.create_publisher(BlockScalars, "scalars", BLOCKS)
+    clock_pub = rig.create_publisher(Clock, "/clock", BLOCKS)
+    estimate_pub = estimator.create_publisher(ParameterEstimate, "estimate", EVENTS)
+    tuning_pub = controller.create_publisher(ControllerTuning, "tuning", LATCHED)
+    mode_pub = supervisor_node.create_publisher(SupervisorMode, "mode", LATCHED)
+    tuning_every = 1.0 / per_block["/x/tuning"] if per_block.get("/x/tuning") else 0.0
+    state = {"future": None, "waiting": set(), "tunings": 0.0}
+
+    def answered(who):
+        state["waiting"].discard(who)
+        if not state["waiting"] and not state["future"].done():
+            state["future"].set_result(True)
+
+    def on_sensor(msg):
+        answer = ParameterEstimate(block=msg.block, method="algebraic", converged=False)
+        answer.header.stamp = msg.header.stamp
+        estimate_pub.publish(answer)
+
+    def on_estimate(msg):
+        state["tunings"] += 1.0
+        if tuning_every and state["tunings"] >= tuning_every:
+            state["tunings"] -= tuning_every
+            tuning = ControllerTuning(block=msg.block, scheme="irc", accepted=True,
+                                      names=["k_d", "k_i"], values=[1.0, 2.0], estimate=msg)
+            tuning.header.stamp = msg.header.stamp
+            state["waiting"].add("controller")
+            tuning_pub.publish(tuning)
+
+    def on_supervisor_block(msg):
+        mode_pub.publish(SupervisorMode(block=msg.block))
+
+    def ignore(_msg):
+        pass
+
+    estimator.create_subscription(SensorBlock, "sensor", on_sensor, BLOCKS)
+    controller.create_subscription(ParameterEstimate, "estimate", on_estimate, EVENTS)
+    rig.create_subscription(ParameterEstimate, "estimate", lambda m: answered("estimator"),
+                            EVENTS)
+    rig.create_subscription(ControllerTuning, "tuning", lambda m: answered("controller"),
+                            LATCHED)
+    if supervisor:
+        supervisor_node.create_subscription(SensorBlock, "sensor", on_supervisor_block, BLOCKS)
+        rig.create_subscription(SupervisorMode, "mode", lambda m: answered("supervisor"),
+                                LATCHED)
+    for topic, kind in (("/x/sensor", SensorBlock), ("/x/scalars", BlockScalars),
+                        ("/clock", Clock), ("/x/estimate", ParameterEstimate),
+                        ("/x/tuning", ControllerTuning), ("/x/mode", SupervisorMode)):
+        qos = {"/x/estimate": EVENTS, "/x/tuning": LATCHED, "/x/mode": LATCHED}.get(topic, BLOCKS)
+        recorder.create_subscription(kind, topic, ignore, qos, raw=True)
+    samples = array.array("d", np.zeros(block_size).tobytes())
+    clock_every = 1.0 / per_block.get("/clock", 1.0)
+    scalars_every = 1.0 / per_block.get("/x/scalars", 1.0)
+    time.sleep(0.5)
+    for _ in range(50):
+        executor.spin_once(timeout_sec=0.01)
+    start_cpu = time.process_time()
+    for k in range(n_blocks):
+        state["future"] = Future()
+        state["waiting"] = {"estimator"} | ({"supervisor"} if supervisor else set())
+        block = SensorBlock(block=k, first_sample=k * block_size, sample_time_s=1 / 30000,
+                            scheme="irc", reference=samples, actuator_v=samples,
+                            sensor_v=samples)
+        sensor_pub.publish(block)
+        if (k + 1) % max(1, round(clock_every)) == 0:
+            clock_pub.publish(Clock(clock=block.header.stamp))
+        if (k + 1) % max(1, round(scalars_every)) == 0:
+            scalars_pub.publish(BlockScalars(block=k))
+        executor.spin_until_future_complete(state["future"], timeout_sec=5.0)
+    cpu_s = time.process_time() - start_cpu
+    for node in nodes.values():
+        node.destroy_node()
+    rclpy.shutdown()
+    return cpu_s / n_blocks
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--repeats", type=int, default=3, help="pairs of launches")
+    parser.add_argument("--long", type=float, default=10.0, help="simulated s of the long run")
+    parser.add_argument("--short", type=float, default=1.0, help="simulated s of the short run")
+    parser.add_argument("--supervisor", action="store_true", help="add a POEDM supervisor")
+    parser.add_argument("--processes", action="store_true", help="a process per node")
+    parser.add_argument("--floor-blocks", type=int, default=5000)
+    parser.add_argument("--domain-id", type=int, default=171)
+    args = parser.parse_args()
+    print(f"machine: {machine()}; {load()}")
+    rtfs, cpus = [], []
+    with tempfile.TemporaryDirectory(prefix="nanopos-bench-") as tmp:
+        folder = pathlib.Path(tmp)
+        scenario = scenario_file(folder, args.supervisor)
+        per_block = None
+        for i in range(args.repeats):
+            long_wall, long_cpu = timed_launch(scenario, args.long, folder / f"long{i}",
+                                               args.processes, args.domain_id)
+            short_wall, short_cpu = timed_launch(scenario, args.short, folder / f"short{i}",
+                                                 args.processes, args.domain_id)
+            blocks = traffic(folder / f"long{i}")["blocks"] - traffic(folder / f"short{i}")[
+                "blocks"]
+            rtf = (args.long - args.short) / (long_wall - short_wall)
+            cpu_us = 1e6 * (long_cpu - short_cpu) / blocks
+            rtfs.append(rtf)
+            cpus.append(cpu_us)
+            per_block = traffic(folder / f"long{i}")
+            print(f"  pair {i + 1}: {args.long:g} s in {long_wall:.2f} s wall, {args.short:g} s "
+                  f"in {short_wall:.2f} s: RTF {rtf:.2f}, {cpu_us:.0f} us CPU a block")
+        floor_us = 1e6 * rclpy_floor(args.floor_blocks, per_block, 30, args.supervisor)
+    graph = "processes" if args.processes else "composed"
+    target = TARGET_RTF_SUPERVISOR if args.supervisor else TARGET_RTF
+    rtf, cpu_us = statistics.median(rtfs), statistics.median(cpus)
+    print(f"traffic per block: " + ", ".join(f"{t} {n:.3f}" for t, n in per_block.items()
+                                              if t != "blocks"))
+    print(f"default{' + supervisor' if args.supervisor else ''}, {graph}, recorded, 1 ms blocks:")
+    print(f"  real-time factor from outside: median {rtf:.2f} (min {min(rtfs):.2f}, max "
+          f"{max(rtfs):.2f}); target >= {target:g}: {'met' if rtf >= target else 'NOT met'}")
+    print(f"  CPU a block: graph {cpu_us:.0f} us, rclpy floor {floor_us:.0f} us, ratio "
+          f"{cpu_us / floor_us:.2f}; target <= {TARGET_FLOOR_RATIO:g}: "
+          f"{'met' if cpu_us / floor_us <= TARGET_FLOOR_RATIO else 'NOT met'}")
+    print(f"  {load()}")
+    return 0
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    raise SystemExit(main())
