@@ -113,7 +113,7 @@ def layout_topics() -> set:
 
 
 def start_bridge(domain: int):
-    from nanopos_bringup.launch import executable_path, node_environment
+    from nanopos_bringup.environment import executable_path, node_environment
 
     env = node_environment(domain)
     proc = subprocess.Popen([str(executable_path("nanopos_bringup", "bridge")), "--ros-args",

@@ -74,7 +74,7 @@ def _bumpless_resume(original):
         if resuming and loop.scheme in ("notch", "anf"):
             now_s = np.array([loop.sample_index * loop.sample_time_s])
             u0 = float(loop.reference.evaluate(now_s)[0])
-            k_p, k_i = loop._params[0], loop._params[1]
+            k_i = loop._params[1]
             state = np.array([u0 / k_i if k_i else 0.0, 0.0, u0, u0, u0, u0])
             loop._state[:] = state
     return apply

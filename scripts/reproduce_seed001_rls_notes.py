@@ -44,7 +44,6 @@ import numpy as np  # noqa: E402
 import reproduce_seed001_table1 as t1  # noqa: E402
 from nanopos_estimator.rls import track_resonance  # noqa: E402
 from nanopos_plant.daq import Converter, DaqChain  # noqa: E402
-from nanopos_plant.modal import ModalPlant  # noqa: E402
 from nanopos_plant.payload import SetModeEvent  # noqa: E402
 from nanopos_plant.presets import load_plant  # noqa: E402
 from nanopos_plant.reference import Constant, Step  # noqa: E402

@@ -52,7 +52,7 @@ class Processes:
         return proc
 
     def node(self, package: str, executable: str, *ros_args: str, **kwargs):
-        from nanopos_bringup.launch import executable_path
+        from nanopos_bringup.environment import executable_path
 
         return self.start([str(executable_path(package, executable)), "--ros-args", *ros_args],
                           **kwargs)

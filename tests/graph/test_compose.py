@@ -13,7 +13,8 @@ import pytest
 import yaml
 
 from nanopos_bringup.bag import BagReader
-from nanopos_bringup.launch import executable_path, launch
+from nanopos_bringup.environment import executable_path
+from nanopos_bringup.launch import launch
 from nanopos_bringup.pipeline import run_pipeline
 from nanopos_bringup.scenario import load_scenario, scenario_from_mapping
 from nanopos_common.paths import config_dir

@@ -9,7 +9,8 @@ import subprocess
 import pytest
 
 from nanopos_bringup.bag import BagReader
-from nanopos_bringup.launch import executable_path, node_command
+from nanopos_bringup.environment import executable_path
+from nanopos_bringup.launch import node_command
 from nanopos_bringup.scenario import load_scenario
 
 pytestmark = [pytest.mark.graph, pytest.mark.timeout(180)]

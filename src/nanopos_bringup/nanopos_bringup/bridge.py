@@ -14,16 +14,13 @@ import base64
 import dataclasses
 import functools
 import math
-import pathlib
 import re
 from typing import Any, Iterable
-
-from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 
 from nanopos_common.schema import Parameter
 
 from .bag import header_stamp_ns
-from .msgdefs import _field_types, full_definition
+from .msgdefs import definition_file, definition_with_dependencies
 
 __all__ = ["BRIDGE_PARAMETERS", "validate_bridge", "IGNORED_TOPICS", "serves_topic",
            "SimClock", "log_time_ns", "parameter_name", "split_parameter_name",
@@ -218,47 +215,22 @@ class ServiceDefinitions:
     response: str
 
 
-def _section_definition(text: str, package: str) -> str:
-    """A request or response text with every message type it uses appended, as
-    ``msgdefs.full_definition`` does for a message."""
-    parts = [text.strip("\n")]
-    seen = set()
-    for dependency in _field_types(text, package):
-        if dependency in seen:
-            continue
-        seen.add(dependency)
-        full = full_definition(dependency).rstrip("\n")
-        blocks = full.split("\n" + "=" * 80 + "\n")
-        parts.append(f"MSG: {dependency}\n{blocks[0]}")
-        for block in blocks[1:]:
-            name = block.split("\n", 1)[0][len("MSG: "):]
-            if name not in seen:
-                seen.add(name)
-                parts.append(block)
-    return ("\n" + "=" * 80 + "\n").join(p for p in parts if p) + "\n"
-
-
 @functools.lru_cache(maxsize=None)
 def service_definitions(service_type: str) -> ServiceDefinitions:
     """The request and response definitions of ``pkg/srv/Type`` from its ``.srv`` file."""
     package, kind, name = service_type.split("/")
     if kind != "srv":
         raise ValueError(f"not a service type: {service_type!r}")
-    try:
-        share = pathlib.Path(get_package_share_directory(package))
-    except PackageNotFoundError:
-        raise ValueError(f"service package {package!r} is not in the ament index") from None
-    path = share / "srv" / f"{name}.srv"
-    if not path.is_file():
-        raise ValueError(f"no definition {path}")
+    path = definition_file(package, "srv", name)
     lines = path.read_text().splitlines()
     separators = [i for i, line in enumerate(lines) if line.strip() == "---"]
     if not separators:
         raise ValueError(f"{path}: no '---' between request and response")
     at = separators[0]
     request, response = "\n".join(lines[:at]), "\n".join(lines[at + 1:])
-    return ServiceDefinitions(f"{service_type}_Request", _section_definition(request, package),
-                              f"{service_type}_Response", _section_definition(response, package))
+    return ServiceDefinitions(
+        f"{service_type}_Request", definition_with_dependencies(request.strip("\n"), package),
+        f"{service_type}_Response", definition_with_dependencies(response.strip("\n"), package))
 
 
 # --- layouts -------------------------------------------------------------------------------

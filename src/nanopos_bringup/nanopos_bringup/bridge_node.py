@@ -50,7 +50,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 
 from nanopos_common.entry import SPIN_TIMEOUT_S, make_executor, run_node, stop_requested
 
-from nanopos_common.matching import serve_endpoints_matched
+from nanopos_common.matching import node_fqn, serve_endpoints_matched
 from nanopos_common.params import declare_schema
 from nanopos_common.qos import qos_for_topic
 
@@ -415,7 +415,7 @@ class Bridge(Node):
     # --- parameters -------------------------------------------------------------------------
     def _discover_nodes(self):
         me = self.get_fully_qualified_name()
-        present = {f"{namespace.rstrip('/')}/{name}"
+        present = {node_fqn(namespace, name)
                    for name, namespace in self.get_node_names_and_namespaces()
                    if not name.startswith("_")} - {me}
         with self.parameters_lock:

@@ -114,7 +114,7 @@ def _cmd_record(args) -> int:
     name = _recorder_node_name(args.name)   # refused before the launcher's imports
     from nanopos_common.paths import config_dir
 
-    from .launch import executable_path, node_environment
+    from .environment import executable_path, node_environment
 
     folder = args.output or str(config_dir().parent / "runs" / (
         "record-" + datetime.datetime.now().strftime("%Y%m%d-%H%M%S")))

@@ -1,8 +1,8 @@
 """Scripted launch of a scenario from the installed executables.
 
-By default (the scenario's ``compose`` key, true unless set) each axis's nodes run in one
-process, a ``container`` (``nanopos_bringup.container``), as composable nodes in a ROS 2
-component container; with one axis the recorder joins its container, with more it stays a
+By default (the scenario's ``compose`` key: true, but false in realtime pacing) each axis's
+nodes run in one process, a ``container`` (``nanopos_bringup.container``), as composable
+nodes in a ROS 2 component container; with one axis the recorder joins its container, with more it stays a
 process of its own (it must outlive every axis's container). ``compose=False`` (``nanopos
 launch --processes``) runs every node as its own process, for isolation.
 
@@ -35,8 +35,8 @@ from .environment import executable_path, node_environment
 from .scenario import NodeLaunch, Scenario, load_scenario
 from .summary import RunSummary, summarize
 
-__all__ = ["launch", "executable_path", "node_environment", "node_command", "container_commands",
-           "recorder_is_composed", "Process"]
+__all__ = ["launch", "node_command", "container_commands", "recorder_is_composed", "Process",
+           "RECORDER", "BRIDGE", "STOP_GRACE_S"]
 
 STOP_GRACE_S = 10.0
 RECORDER = "/recorder"    # the run's own recorder, a reader every rig waits for by name

@@ -12,7 +12,8 @@ import re
 
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 
-__all__ = ["message_text", "full_definition", "starts_with_stamp"]
+__all__ = ["definition_file", "message_text", "full_definition", "definition_with_dependencies",
+           "starts_with_stamp"]
 
 _PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
                "int32", "uint32", "int64", "uint64", "string", "wstring"}
@@ -29,18 +30,23 @@ def _normalise(type_name: str) -> str:
     return type_name
 
 
+def definition_file(package: str, kind: str, name: str) -> pathlib.Path:
+    """``share/<package>/<kind>/<name>.<kind>`` from the ament index (``kind``: msg, srv)."""
+    try:
+        share = pathlib.Path(get_package_share_directory(package))
+    except PackageNotFoundError:
+        raise ValueError(f"{kind} package {package!r} is not in the ament index") from None
+    path = share / kind / f"{name}.{kind}"
+    if not path.is_file():
+        raise ValueError(f"no definition {path}")
+    return path
+
+
 @functools.lru_cache(maxsize=None)
 def message_text(type_name: str) -> str:
     """The ``.msg`` text of ``pkg/Type`` or ``pkg/msg/Type``."""
     package, name = _normalise(type_name).split("/")
-    try:
-        share = pathlib.Path(get_package_share_directory(package))
-    except PackageNotFoundError:
-        raise ValueError(f"message package {package!r} is not in the ament index") from None
-    path = share / "msg" / f"{name}.msg"
-    if not path.is_file():
-        raise ValueError(f"no definition {path}")
-    return path.read_text()
+    return definition_file(package, "msg", name).read_text()
 
 
 def _field_lines(text: str):
@@ -71,9 +77,15 @@ def _field_types(text: str, package: str) -> list[str]:
 def full_definition(type_name: str) -> str:
     """The rosbag2-style definition text with every dependency appended once."""
     root = _normalise(type_name)
-    parts = [message_text(root).rstrip("\n")]
+    return definition_with_dependencies(message_text(root), root.split("/")[0], root)
+
+
+def definition_with_dependencies(text: str, package: str, root: str = "") -> str:
+    """``text`` (a ``.msg`` text, or one side of a ``.srv`` of ``package``) with every type it
+    uses appended once, after a separator and its ``MSG:`` line."""
+    parts = [text.rstrip("\n")]
     seen = {root}
-    queue = _field_types(message_text(root), root.split("/")[0])
+    queue = _field_types(text, package)
     while queue:
         dependency = queue.pop(0)
         if dependency in seen:

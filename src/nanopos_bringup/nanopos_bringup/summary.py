@@ -27,11 +27,10 @@ __all__ = ["AxisSummary", "RunSummary", "summarize", "read_axes", "compare_with_
 
 TRUTH_WINDOW_S = 1.0     # longest window compared with the truth-tuned loop, simulated s
 _COUNTED_ONLY = ("clock", "scalars")   # leaves of topics the summary counts without decoding
-# what each node reports it published (its diagnostics), checked against the recording
-_PUBLISHED_COUNTS = {"rig": "blocks_published", "estimator": "estimates_published",
-                     "controller": "tunings_published"}
-_RECORDED = {"rig": ("sensor", "blocks"), "estimator": ("estimate", "estimates"),
-             "controller": ("tuning", "tunings")}
+# what each node reports it published (diagnostics key), checked against its recorded topic
+_PUBLISHED = {"rig": ("blocks_published", "sensor", "blocks"),
+              "estimator": ("estimates_published", "estimate", "estimates"),
+              "controller": ("tunings_published", "tuning", "tunings")}
 
 
 @dataclasses.dataclass
@@ -168,7 +167,7 @@ def read_axes(bag_dir: pathlib.Path):
                 if status.name.endswith("/rig") and "real_time_factor" in values:
                     axis.real_time_factor = float(values["real_time_factor"])
                     axis.deadline_misses = int(values.get("deadline_misses", 0))
-                for node, key in _PUBLISHED_COUNTS.items():
+                for node, (key, _, _) in _PUBLISHED.items():
                     if status.name.endswith(f"/{node}") and key in values:
                         axis.published[node] = int(values[key])
     for namespace, chunks in errors.items():
@@ -229,7 +228,7 @@ def summarize(run_dir: pathlib.Path, bag_dir: pathlib.Path | None, scenario, wal
             if expected and axis.blocks != expected and not interrupted:
                 problems.append(f"{namespace}: recorded {axis.blocks} of {expected} blocks")
             for node, published in axis.published.items():
-                leaf, what = _RECORDED[node]
+                _, leaf, what = _PUBLISHED[node]
                 got = counts.get(f"{namespace.rstrip('/')}/{leaf}", 0)
                 if got != published:
                     problems.append(f"{namespace}: recorded {got} of the {published} {what} "

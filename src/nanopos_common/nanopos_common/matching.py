@@ -44,45 +44,42 @@ def _names(infos) -> set[str]:
             if info.node_namespace.startswith("/")}
 
 
+def _unmatched(ends, pairs, other_side, other_role, matched_count, compatible):
+    """What is not matched of ``(topic, other node)`` pairs on the topics of ``ends`` (this
+    node's publishers or subscriptions by topic), one line each, and the topics it has."""
+    missing, topics = [], []
+    for topic, other in pairs:
+        end = ends.get(topic)
+        if end is None:
+            continue
+        if topic not in topics:
+            topics.append(topic)
+        infos = other_side(topic)
+        if other not in _names(infos):
+            missing.append(f"{topic}: {other_role} {other} not seen")
+            continue
+        wanted = sum(compatible(end.qos_profile, info.qos_profile) for info in infos)
+        matched = matched_count(end)
+        if matched < wanted:
+            missing.append(f"{topic}: {matched} of {wanted} {other_role}s matched")
+    return missing, topics
+
+
 def subscriptions_unmatched(node: Node, pairs: Iterable[tuple[str, str]]) -> tuple[list, list]:
     """Of the ``(topic, publisher node)`` pairs on topics ``node`` subscribes to: what is not
     matched yet (one line each) and the topics it reads."""
-    subscriptions = {s.topic_name: s for s in node.subscriptions}
-    missing, reads = [], []
-    for topic, publisher in pairs:
-        subscription = subscriptions.get(topic)
-        if subscription is None:
-            continue
-        if topic not in reads:
-            reads.append(topic)
-        infos = node.get_publishers_info_by_topic(topic)
-        if publisher not in _names(infos):
-            missing.append(f"{topic}: publisher {publisher} not seen")
-            continue
-        wanted = sum(_compatible(info.qos_profile, subscription.qos_profile) for info in infos)
-        matched = subscription.get_publisher_count()
-        if matched < wanted:
-            missing.append(f"{topic}: {matched} of {wanted} publishers matched")
-    return missing, reads
+    return _unmatched({s.topic_name: s for s in node.subscriptions}, pairs,
+                      node.get_publishers_info_by_topic, "publisher",
+                      lambda end: end.get_publisher_count(),
+                      lambda mine, theirs: _compatible(theirs, mine))
 
 
 def publishers_unmatched(node: Node, pairs: Iterable[tuple[str, str]]) -> list[str]:
     """Of the ``(topic, reader node)`` pairs on topics ``node`` publishes: what is not matched
     yet, one line each."""
-    publishers = {p.topic_name: p for p in node.publishers}
-    missing = []
-    for topic, reader in pairs:
-        publisher = publishers.get(topic)
-        if publisher is None:
-            continue
-        infos = node.get_subscriptions_info_by_topic(topic)
-        if reader not in _names(infos):
-            missing.append(f"{topic}: reader {reader} not seen")
-            continue
-        wanted = sum(_compatible(publisher.qos_profile, info.qos_profile) for info in infos)
-        matched = publisher.get_subscription_count()
-        if matched < wanted:
-            missing.append(f"{topic}: {matched} of {wanted} readers matched")
+    missing, _ = _unmatched({p.topic_name: p for p in node.publishers}, pairs,
+                            node.get_subscriptions_info_by_topic, "reader",
+                            lambda end: end.get_subscription_count(), _compatible)
     return missing
 
 
