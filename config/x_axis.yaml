@@ -1,4 +1,4 @@
-# ROS parameters of the X-axis rig for `nanopos run nanopos_plant rig --ros-args
+# ROS parameters of the X-axis rig for `nanopos run nanopos_rig rig --ros-args
 # --params-file config/x_axis.yaml -r __ns:=/x` (or ros2 run): seed 000 X axis, 0.2 V step.
 /x/rig:
   ros__parameters:

@@ -37,7 +37,7 @@ import time
 import psutil
 import yaml
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+import bootstrap  # noqa: E402,F401  (puts src/ packages on sys.path)
 from bench_graph import load, machine  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent

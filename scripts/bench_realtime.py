@@ -189,7 +189,7 @@ def latency_figures(probe: Probe, block_s: float) -> dict:
 # --- the floor: a bare paced loop, counted as the rig counts -------------------------------
 def paced_floor(seconds: float, block_s: float, wait: str = "executor") -> dict:
     """Pace blocks of ``block_s`` with no work for ``seconds``, as the rig's realtime loop does
-    (``nanopos_plant/node.py``, ``spin``): block k is ready at once; if the clock is past its
+    (``nanopos_rig/rig_node.py``, ``spin``): block k is ready at once; if the clock is past its
     deadline ``t0 + (k + 1) block_s`` it is a miss; then wait until the deadline with
     ``spin_once(timeout)`` (``wait="executor"``: an EventsExecutor holding one empty node) or
     ``time.sleep`` (``wait="sleep"``). Also returns the stalls behind the misses: the waits

@@ -11,9 +11,7 @@ import pathlib
 import sys
 import time
 
-ROOT = pathlib.Path(__file__).resolve().parent.parent
-for package in ("nanopos_common", "nanopos_plant", "nanopos_controller"):
-    sys.path.insert(0, str(ROOT / "src" / package))
+from bootstrap import ROOT  # noqa: E402  (puts src/ packages on sys.path)
 
 import numpy as np  # noqa: E402
 from scipy import signal  # noqa: E402
@@ -22,7 +20,8 @@ from nanopos_controller.kernels import LAWS  # noqa: E402
 from nanopos_plant.daq import Converter, DaqChain  # noqa: E402
 from nanopos_plant.presets import load_plant  # noqa: E402
 from nanopos_plant.reference import Triangle  # noqa: E402
-from nanopos_plant.sample_loop import SampleLoop, discretise_chain  # noqa: E402
+from nanopos_plant.chain import discretise_chain  # noqa: E402
+from nanopos_rig.sample_loop import SampleLoop  # noqa: E402
 
 SAMPLE_RATE_HZ = 30000.0
 

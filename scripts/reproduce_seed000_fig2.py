@@ -27,10 +27,7 @@ import pathlib
 import sys
 import time
 
-ROOT = pathlib.Path(__file__).resolve().parent.parent
-for _package in ("nanopos_plant", "nanopos_controller", "nanopos_estimator", "nanopos_bringup",
-                 "nanopos_common"):
-    sys.path.insert(0, str(ROOT / "src" / _package))
+from bootstrap import ROOT  # noqa: E402  (puts src/ packages on sys.path)
 
 import matplotlib  # noqa: E402
 
@@ -43,7 +40,7 @@ from nanopos_plant.daq import DaqChain  # noqa: E402
 from nanopos_plant.identify import FrequencyResponse, fit_modes, frf_h1, identify  # noqa: E402
 from nanopos_plant.presets import load_plant  # noqa: E402
 from nanopos_plant.reference import Chirp, Sum  # noqa: E402
-from nanopos_plant.sample_loop import SampleLoop  # noqa: E402
+from nanopos_rig.sample_loop import SampleLoop  # noqa: E402
 
 SAMPLE_TIME_S = 50e-6                   # Sec. III
 AMPLITUDE_V, START_HZ, STOP_HZ = 0.2, 10.0, 1800.0

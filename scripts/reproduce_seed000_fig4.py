@@ -27,10 +27,7 @@ import math
 import pathlib
 import sys
 
-ROOT = pathlib.Path(__file__).resolve().parent.parent
-for _package in ("nanopos_plant", "nanopos_controller", "nanopos_estimator"):
-    sys.path.insert(0, str(ROOT / "src" / _package))
-sys.path.insert(0, str(ROOT / "scripts"))
+from bootstrap import ROOT  # noqa: E402  (puts src/ packages on sys.path)
 
 import matplotlib  # noqa: E402
 

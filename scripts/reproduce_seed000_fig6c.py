@@ -18,7 +18,7 @@ by ``m / (m + dm)``, ``zeta_1`` by its square root, the static gain stays) moves
   estimate, default margin 0.1) must accept it.
 
 Bandwidth. From the closed-loop frequency response ``r -> y`` of the rig's discrete loop: the
-exact ZOH discretisation of the 4-mode loaded stage (``sample_loop.discretise_chain``, ideal
+exact ZOH discretisation of the 4-mode loaded stage (``nanopos_plant.chain.discretise_chain``, ideal
 DAQ) closed with the kernel's per-sample arithmetic (``irc.linear_model``), as
 ``stability.check_plant_loop`` builds it. ``-3 dB`` is the first frequency at which ``|T|``
 falls below ``1/sqrt(2)``; ``+-3 dB`` (the paper's wording, "the +-3 dB criterion") the first at
@@ -38,12 +38,7 @@ import math
 import pathlib
 import sys
 
-ROOT = pathlib.Path(__file__).resolve().parent.parent
-for _package in ("nanopos_common", "nanopos_plant", "nanopos_controller", "nanopos_estimator",
-                 "nanopos_bringup"):
-    _path = str(ROOT / "src" / _package)
-    if _path not in sys.path:
-        sys.path.insert(0, _path)
+from bootstrap import ROOT  # noqa: E402  (puts src/ packages on sys.path)
 
 import matplotlib  # noqa: E402
 
@@ -59,7 +54,8 @@ from nanopos_plant.modal import ModalPlant  # noqa: E402
 from nanopos_plant.payload import PayloadEvent  # noqa: E402
 from nanopos_plant.presets import load_plant  # noqa: E402
 from nanopos_plant.reference import Sine, Step  # noqa: E402
-from nanopos_plant.sample_loop import SampleLoop, discretise_chain  # noqa: E402
+from nanopos_plant.chain import discretise_chain  # noqa: E402
+from nanopos_rig.sample_loop import SampleLoop  # noqa: E402
 
 SAMPLE_TIME_S = 1.0 / 30e3           # Sec. II, "about 30 kS/s"
 NOMINAL = load_plant("seed000_x")     # Table I, X axis, 4 modes

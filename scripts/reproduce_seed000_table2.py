@@ -19,9 +19,7 @@ import functools
 import pathlib
 import sys
 
-ROOT = pathlib.Path(__file__).resolve().parent.parent
-for _package in ("nanopos_plant", "nanopos_controller", "nanopos_estimator"):
-    sys.path.insert(0, str(ROOT / "src" / _package))
+from bootstrap import ROOT  # noqa: E402  (puts src/ packages on sys.path)
 
 import numpy as np  # noqa: E402
 
@@ -30,7 +28,7 @@ from nanopos_plant.daq import Converter, DaqChain  # noqa: E402
 from nanopos_plant.modal import ModalPlant  # noqa: E402
 from nanopos_plant.presets import load_plant  # noqa: E402
 from nanopos_plant.reference import Step, Triangle  # noqa: E402
-from nanopos_plant.sample_loop import SampleLoop  # noqa: E402
+from nanopos_rig.sample_loop import SampleLoop  # noqa: E402
 
 SAMPLE_TIME_S = 1.0 / 30000.0
 STEP = Step(amplitude_v=0.2)

@@ -48,19 +48,14 @@ import math
 import pathlib
 import sys
 
-ROOT = pathlib.Path(__file__).resolve().parent.parent
-for _package in ("nanopos_common", "nanopos_plant", "nanopos_controller", "nanopos_estimator",
-                 "nanopos_bringup"):
-    _path = str(ROOT / "src" / _package)
-    if _path not in sys.path:
-        sys.path.insert(0, _path)
+from bootstrap import ROOT  # noqa: E402  (puts src/ packages on sys.path)
 
 import numpy as np  # noqa: E402
 
 from nanopos_bringup.pipeline import run_pipeline, run_stale, run_truth_tuned  # noqa: E402
 from nanopos_bringup.scenario import load_scenario, scenario_from_mapping  # noqa: E402
 from nanopos_controller.metrics import iae, ise, itae  # noqa: E402
-from nanopos_plant.rig_settings import rig_settings  # noqa: E402
+from nanopos_rig.rig_settings import rig_settings  # noqa: E402
 
 TRIANGLE = {"kind": "triangle", "amplitude_v": 0.2, "frequency_hz": 35.0}
 TRIANGLE_PERIOD_S = 1.0 / TRIANGLE["frequency_hz"]

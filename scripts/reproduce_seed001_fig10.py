@@ -38,7 +38,7 @@ import pathlib
 import sys
 import time
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+import bootstrap  # noqa: E402,F401  (puts src/ packages on sys.path)
 
 import numpy as np  # noqa: E402
 

@@ -12,7 +12,7 @@ acceptable." The figure is a Bode diagram; only that sentence survives in the te
 Ours: the loop of the rig as the stability check predicts it (``stability``'s reading): the
 law's exact per-sample arithmetic (``notch.linear_model``, ``ppf.linear_model``) around the
 stage of eq. 1 discretised exactly for the zero-order-held DAC at 10 kHz
-(``sample_loop.discretise_chain``), broken at the actuator: ``L(z) = -K_y(z) P(z)``. With
+(``nanopos_plant.chain.discretise_chain``), broken at the actuator: ``L(z) = -K_y(z) P(z)``. With
 ``k_p = 1, k_i = 0``:
 
 * P alone (no filter), for reference;
@@ -34,16 +34,14 @@ import math
 import pathlib
 import sys
 
-ROOT = pathlib.Path(__file__).resolve().parent.parent
-for _package in ("nanopos_common", "nanopos_plant", "nanopos_controller"):
-    sys.path.insert(0, str(ROOT / "src" / _package))
+from bootstrap import ROOT  # noqa: E402  (puts src/ packages on sys.path)
 
 import numpy as np  # noqa: E402
 
 from nanopos_controller import notch, ppf  # noqa: E402
 from nanopos_plant.daq import DaqChain  # noqa: E402
 from nanopos_plant.modal import ModalPlant  # noqa: E402
-from nanopos_plant.sample_loop import discretise_chain  # noqa: E402
+from nanopos_plant.chain import discretise_chain  # noqa: E402
 
 SAMPLE_TIME_S = 1e-4
 ZETA = 0.01

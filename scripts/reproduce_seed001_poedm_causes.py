@@ -36,13 +36,13 @@ import pathlib
 import sys
 import time
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+import bootstrap  # noqa: E402,F401  (puts src/ packages on sys.path)
 
 import numpy as np  # noqa: E402
 
 import reproduce_seed001_table2 as t2  # noqa: E402
 from nanopos_controller.poedm import VFF_LAMBDA_MIN  # noqa: E402
-from nanopos_plant import sample_loop  # noqa: E402
+from nanopos_rig import sample_loop  # noqa: E402
 
 FREQUENCIES_HZ = (1.0, 5.0, 10.0)
 BASE = t2.VARIANTS["paper"]

@@ -37,7 +37,7 @@ import pathlib
 import sys
 import time
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+import bootstrap  # noqa: E402,F401  (puts src/ packages on sys.path)
 
 import numpy as np  # noqa: E402
 
@@ -47,7 +47,7 @@ from nanopos_plant.daq import Converter, DaqChain  # noqa: E402
 from nanopos_plant.payload import SetModeEvent  # noqa: E402
 from nanopos_plant.presets import load_plant  # noqa: E402
 from nanopos_plant.reference import Constant, Step  # noqa: E402
-from nanopos_plant.sample_loop import SampleLoop  # noqa: E402
+from nanopos_rig.sample_loop import SampleLoop  # noqa: E402
 
 SIGNALS = tuple(t1.SIGNALS)
 CHANGE_S = t1.CHANGE_S

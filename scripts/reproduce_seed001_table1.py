@@ -39,9 +39,7 @@ import pathlib
 import sys
 import time
 
-ROOT = pathlib.Path(__file__).resolve().parent.parent
-for _package in ("nanopos_common", "nanopos_plant", "nanopos_controller", "nanopos_estimator"):
-    sys.path.insert(0, str(ROOT / "src" / _package))
+from bootstrap import ROOT  # noqa: E402  (puts src/ packages on sys.path)
 
 import numpy as np  # noqa: E402
 
@@ -50,7 +48,7 @@ from nanopos_plant.daq import Converter, DaqChain  # noqa: E402
 from nanopos_plant.modal import ModalPlant  # noqa: E402
 from nanopos_plant.payload import SetModeEvent  # noqa: E402
 from nanopos_plant.reference import Reference, Sine, Step  # noqa: E402
-from nanopos_plant.sample_loop import SampleLoop  # noqa: E402
+from nanopos_rig.sample_loop import SampleLoop  # noqa: E402
 
 SAMPLE_TIME_S = 1e-4
 ZETA = 0.01

@@ -91,10 +91,7 @@ import statistics
 import sys
 import time
 
-ROOT = pathlib.Path(__file__).resolve().parent.parent
-for _package in ("nanopos_common", "nanopos_plant", "nanopos_controller", "nanopos_estimator",
-                 "nanopos_bringup"):
-    sys.path.insert(0, str(ROOT / "src" / _package))
+from bootstrap import ROOT  # noqa: E402  (puts src/ packages on sys.path)
 
 import numpy as np  # noqa: E402
 
@@ -102,14 +99,14 @@ from nanopos_bringup.pipeline import (PipelineRun, run_pipeline, run_stale,  # n
                                       run_truth_tuned)
 from nanopos_bringup.scenario import Scenario, scenario_from_mapping  # noqa: E402
 from nanopos_controller import notch, ppf  # noqa: E402
-from nanopos_controller.jit import jit  # noqa: E402
+from nanopos_common.jit import jit  # noqa: E402
 from nanopos_controller.poedm import PoedmSettings, observer_weight_for  # noqa: E402
 from nanopos_controller.stability import check_plant_loop  # noqa: E402
 from nanopos_plant.daq import Converter, DaqChain  # noqa: E402
 from nanopos_plant.modal import ModalPlant  # noqa: E402
 from nanopos_plant.payload import SetModeEvent  # noqa: E402
 from nanopos_plant.reference import Triangle  # noqa: E402
-from nanopos_plant.sample_loop import SampleLoop  # noqa: E402
+from nanopos_rig.sample_loop import SampleLoop  # noqa: E402
 
 SAMPLE_RATE_HZ = 10000.0
 SAMPLE_TIME_S = 1.0 / SAMPLE_RATE_HZ

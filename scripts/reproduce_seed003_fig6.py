@@ -35,10 +35,7 @@ import math
 import pathlib
 import sys
 
-ROOT = pathlib.Path(__file__).resolve().parent.parent
-for package in ("nanopos_controller", "nanopos_plant"):
-    sys.path.insert(0, str(ROOT / "src" / package))
-sys.path.insert(0, str(ROOT / "scripts"))
+from bootstrap import ROOT  # noqa: E402  (puts src/ packages on sys.path)
 
 import matplotlib  # noqa: E402
 

@@ -3,7 +3,7 @@
 50 Hz tracking with nominal vs optimal tuning (Figs. 5-6).
 
 The conditional-integrator PI² kernel (``nanopos_controller.conditional_pi2``, law ``pi2``)
-runs in ``nanopos_plant.sample_loop.SampleLoop`` on the seed 003 stage at 50 kHz with the
+runs in ``nanopos_rig.sample_loop.SampleLoop`` on the seed 003 stage at 50 kHz with the
 Butterworth filters of the analysis (``pi2.analyze``) and a 16-bit DAC. Errors are the stage
 displacement error ``r - y`` in nm, ``y`` re-simulated before the anti-aliasing filter from
 the DAC voltage the rig recorded (the controller itself sees ``ρ - v``, its ``W_aa`` image).
@@ -22,9 +22,7 @@ import dataclasses
 import pathlib
 import sys
 
-ROOT = pathlib.Path(__file__).resolve().parent.parent
-for package in ("nanopos_controller", "nanopos_plant"):
-    sys.path.insert(0, str(ROOT / "src" / package))
+from bootstrap import ROOT  # noqa: E402  (puts src/ packages on sys.path)
 
 import matplotlib  # noqa: E402
 
@@ -38,7 +36,8 @@ from nanopos_controller import pi2  # noqa: E402
 from nanopos_plant.daq import Converter, DaqChain  # noqa: E402
 from nanopos_plant.presets import load_plant  # noqa: E402
 from nanopos_plant.reference import Reference, Triangle  # noqa: E402
-from nanopos_plant.sample_loop import SampleLoop, discretise_chain  # noqa: E402
+from nanopos_plant.chain import discretise_chain  # noqa: E402
+from nanopos_rig.sample_loop import SampleLoop  # noqa: E402
 
 SAMPLE_TIME_S = 20e-6  # Sec. 2.2
 AMPLITUDE_UM = 1.0  # Sec. 5: 1 µm (the stage preset's sensor gives 1 V/µm)

@@ -3,7 +3,7 @@ import pathlib
 import sys
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
-for package in ("nanopos_common", "nanopos_plant", "nanopos_controller", "nanopos_estimator", "nanopos_bringup"):
-    path = str(ROOT / "src" / package)
+for package in sorted((ROOT / "src").glob("nanopos_*/nanopos_*/__init__.py")):
+    path = str(package.parent.parent)
     if path not in sys.path:
         sys.path.insert(0, path)

@@ -12,6 +12,7 @@
   <exec_depend>nanopos_plant</exec_depend>
   <exec_depend>nanopos_estimator</exec_depend>
   <exec_depend>nanopos_controller</exec_depend>
+  <exec_depend>nanopos_rig</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

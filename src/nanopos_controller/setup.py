@@ -18,7 +18,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'controller = nanopos_controller.node:main',
+            'controller = nanopos_controller.controller_node:main',
             'supervisor = nanopos_controller.supervisor_node:main',
         ],
     },

@@ -18,7 +18,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'estimator = nanopos_estimator.node:main',
+            'estimator = nanopos_estimator.estimator_node:main',
         ],
     },
 )

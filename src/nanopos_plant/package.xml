@@ -3,16 +3,10 @@
 <package format="3">
   <name>nanopos_plant</name>
   <version>0.1.0</version>
-  <description>Emulated piezo nanopositioner rig: modal stage, DAQ chain, references, sample loop and the rig node.</description>
+  <description>The emulated stage: modal model, DAQ chain and its discretisation, payload events, references, stage identification.</description>
   <maintainer email="nanopos@example.invalid">nanopos developers</maintainer>
   <license>Apache-2.0</license>
-  <exec_depend>rclpy</exec_depend>
-  <exec_depend>nanopos_interfaces</exec_depend>
   <exec_depend>nanopos_common</exec_depend>
-  <exec_depend>nanopos_controller</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
-  <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <test_depend>python3-pytest</test_depend>

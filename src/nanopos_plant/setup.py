@@ -14,11 +14,6 @@ setup(
     zip_safe=True,
     maintainer='nanopos developers',
     maintainer_email='nanopos@example.invalid',
-    description='Emulated piezo nanopositioner rig: modal stage, DAQ chain, references, sample loop and the rig node.',
+    description='The emulated stage: modal model, DAQ chain and its discretisation, payload events, references, stage identification.',
     license='Apache-2.0',
-    entry_points={
-        'console_scripts': [
-            'rig = nanopos_plant.node:main',
-        ],
-    },
 )

@@ -11,7 +11,7 @@ from nanopos_bringup.scenario import load_scenario
 from nanopos_controller import conditional_pi2 as cpi2
 from nanopos_controller.metrics import ise
 from nanopos_controller.stability import check_plant_loop
-from nanopos_plant.rig_settings import rig_settings
+from nanopos_rig.rig_settings import rig_settings
 
 pytestmark = pytest.mark.slow
 

@@ -19,7 +19,7 @@ from nanopos_controller.supervisor_settings import (SUPERVISOR_PARAMETERS,  # no
                                                     supervisor_settings)
 from nanopos_estimator.estimator_settings import (ESTIMATOR_PARAMETERS,  # noqa: E402
                                                   estimator_settings)
-from nanopos_plant.rig_settings import RIG_PARAMETERS, rig_settings  # noqa: E402
+from nanopos_rig.rig_settings import RIG_PARAMETERS, rig_settings  # noqa: E402
 
 SCHEMAS = {"rig": (RIG_PARAMETERS, rig_settings),
            "estimator": (ESTIMATOR_PARAMETERS, estimator_settings),

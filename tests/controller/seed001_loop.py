@@ -10,7 +10,7 @@ from nanopos_controller import kernels
 from nanopos_plant.daq import DaqChain
 from nanopos_plant.modal import ModalPlant
 from nanopos_plant.reference import Sine, Triangle
-from nanopos_plant.sample_loop import SampleLoop
+from nanopos_rig.sample_loop import SampleLoop
 
 SAMPLE_TIME_S = 1e-4  # seed 001, Sec. 5
 W56, W40 = 2 * math.pi * 56.0, 2 * math.pi * 40.0

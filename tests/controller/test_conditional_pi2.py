@@ -13,7 +13,7 @@ from nanopos_controller import kernels, pi2
 from nanopos_plant.daq import Converter, DaqChain
 from nanopos_plant.presets import load_plant
 from nanopos_plant.reference import Triangle
-from nanopos_plant.sample_loop import SampleLoop
+from nanopos_rig.sample_loop import SampleLoop
 
 SAMPLE_TIME_S = 20e-6  # seed 003, Sec. 2.2
 STAGE = load_plant("seed003_stage")  # sensor 1 V/µm and K_a = 1: ADC volts are µm

@@ -12,7 +12,7 @@ from nanopos_controller.retune import EstimateBounds, RULES, RigContext, decide
 from nanopos_controller.stability import check_plant_loop
 from nanopos_plant.daq import DaqChain
 from nanopos_plant.reference import Step, Triangle
-from nanopos_plant.sample_loop import SampleLoop
+from nanopos_rig.sample_loop import SampleLoop
 from seed001_loop import (SAMPLE_TIME_S, W40, W56, check_kernel_is_its_linear_model, naive_law,
                           stage, steady_amplitude, swap_jump)
 

@@ -14,7 +14,8 @@ from nanopos_controller.retune import RULES, RigContext, decide, pi2_loop_for
 from nanopos_plant.daq import Converter, DaqChain
 from nanopos_plant.presets import load_plant
 from nanopos_plant.reference import Triangle
-from nanopos_plant.sample_loop import SampleLoop, discretise_chain
+from nanopos_plant.chain import discretise_chain
+from nanopos_rig.sample_loop import SampleLoop
 
 SAMPLE_TIME_S = 20e-6  # seed 003, Sec. 2.2
 CUTOFF_HZ = 849.8  # the Sec. 4.4 optimum (docs/pi2.md)

@@ -15,7 +15,7 @@ from nanopos_estimator.blocks import BlockEstimator
 from nanopos_estimator.rls import VffRlsTracker, make_settings
 from nanopos_plant.daq import DaqChain
 from nanopos_plant.reference import Triangle
-from nanopos_plant.sample_loop import SampleLoop
+from nanopos_rig.sample_loop import SampleLoop
 
 from seed001_loop import SAMPLE_TIME_S, W40, stage
 

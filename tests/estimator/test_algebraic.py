@@ -21,7 +21,7 @@ from nanopos_plant.modal import ModalPlant, payload_scaled
 from nanopos_plant.payload import SetModeEvent
 from nanopos_plant.presets import load_plant
 from nanopos_plant.reference import Step, Triangle
-from nanopos_plant.sample_loop import SampleLoop
+from nanopos_rig.sample_loop import SampleLoop
 
 SAMPLE_TIME_S = 1.0 / 30000.0
 STEP = Step(amplitude_v=0.2)

@@ -7,7 +7,7 @@ from nanopos_estimator.blocks import BlockEstimator
 from nanopos_plant.daq import Converter, DaqChain
 from nanopos_plant.presets import load_plant
 from nanopos_plant.reference import Step
-from nanopos_plant.sample_loop import SampleLoop
+from nanopos_rig.sample_loop import SampleLoop
 
 T_S = 1 / 30000
 

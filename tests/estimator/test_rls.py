@@ -23,7 +23,7 @@ from nanopos_plant.daq import Converter, DaqChain
 from nanopos_plant.modal import ModalPlant
 from nanopos_plant.payload import SetModeEvent
 from nanopos_plant.reference import Constant, Step
-from nanopos_plant.sample_loop import SampleLoop
+from nanopos_rig.sample_loop import SampleLoop
 
 SAMPLE_TIME_S = 1e-4
 OMEGA_BEFORE = 2 * math.pi * 56.0

@@ -17,14 +17,14 @@ pytestmark = [pytest.mark.graph, pytest.mark.timeout(180)]
 
 
 def test_run_passes_ros_args_and_reports_bad_parameters(processes):
-    proc = processes.nanopos("run", "nanopos_plant", "rig", "--ros-args", "-p", "block_size:=0")
+    proc = processes.nanopos("run", "nanopos_rig", "rig", "--ros-args", "-p", "block_size:=0")
     out, _ = proc.communicate(timeout=60)
     assert proc.returncode == 2
     assert "error: rig parameter block_size: must be an integer in 1..100000, got 0" in out
 
 
 def test_run_unknown_executable(processes):
-    proc = processes.nanopos("run", "nanopos_plant", "no_such_node")
+    proc = processes.nanopos("run", "nanopos_rig", "no_such_node")
     out, _ = proc.communicate(timeout=60)
     assert proc.returncode == 2 and "no executable 'no_such_node'" in out
 

@@ -33,7 +33,7 @@ def test_deadline_misses_are_counted_and_published(processes, python):
     listener = processes.start([python, "-c", LISTEN])
     # blocks of 3 samples at 30 kHz: a deadline every 100 us, more than one rclpy publish
     # costs here, so the rig must fall behind
-    rig = processes.node("nanopos_plant", "rig", "-r", "__ns:=/x", "-p", "pacing:=realtime",
+    rig = processes.node("nanopos_rig", "rig", "-r", "__ns:=/x", "-p", "pacing:=realtime",
                          "-p", "block_size:=3", "-p", "duration_s:=2.0")
     out, _ = rig.communicate(timeout=90)
     assert rig.returncode == 0, out

@@ -16,7 +16,7 @@ def _rig(processes, *params):
     args = ["-r", "__ns:=/x"]
     for p in params:
         args += ["-p", p]
-    return processes.node("nanopos_plant", "rig", *args)
+    return processes.node("nanopos_rig", "rig", *args)
 
 
 def _blocks(path):

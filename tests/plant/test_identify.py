@@ -18,7 +18,7 @@ from nanopos_plant.identify import fit_modes, frf_h1, identify, pick_peaks
 from nanopos_plant.modal import ModalPlant, Mode
 from nanopos_plant.presets import load_plant
 from nanopos_plant.reference import Chirp, Sum
-from nanopos_plant.sample_loop import SampleLoop
+from nanopos_rig.sample_loop import SampleLoop
 
 SAMPLE_TIME_S = 50e-6
 PERIOD_S = 1.0

@@ -1,7 +1,7 @@
 """``container``: several nanopos nodes in one process, as a ROS 2 component container holds
 composable nodes.
 
-    container --node nanopos_plant/rig /x/rig params/x.rig.yaml \\
+    container --node nanopos_rig/rig /x/rig params/x.rig.yaml \\
               --node nanopos_estimator/estimator /x/estimator params/x.estimator.yaml ...
 
 Each node keeps its own name, namespace, parameters file, topics, services and parameters (it
@@ -34,14 +34,14 @@ __all__ = ["COMPOSABLE", "Composition", "NodeSpec", "container_command", "main"]
 
 # package/executable -> module:class of the node it runs
 COMPOSABLE = {
-    "nanopos_plant/rig": "nanopos_plant.node:Rig",
-    "nanopos_estimator/estimator": "nanopos_estimator.node:Estimator",
-    "nanopos_controller/controller": "nanopos_controller.node:Controller",
+    "nanopos_rig/rig": "nanopos_rig.rig_node:Rig",
+    "nanopos_estimator/estimator": "nanopos_estimator.estimator_node:Estimator",
+    "nanopos_controller/controller": "nanopos_controller.controller_node:Controller",
     "nanopos_controller/supervisor": "nanopos_controller.supervisor_node:Supervisor",
     "nanopos_bringup/recorder": "nanopos_bringup.recorder_node:Recorder",
     "nanopos_bringup/bridge": "nanopos_bringup.bridge_node:Bridge",
 }
-_RIG = "nanopos_plant/rig"
+_RIG = "nanopos_rig/rig"
 _RECORDER = "nanopos_bringup/recorder"
 _TAKE_EXECUTOR = {_RIG, _RECORDER}   # they spin the executor themselves
 
@@ -163,7 +163,7 @@ def main(args=None):
         prog="container", description="Run several nanopos nodes in one process (composed).")
     parser.add_argument("--node", nargs=3, action="append", required=True,
                         metavar=("PACKAGE/EXECUTABLE", "FQN", "PARAMS_FILE"),
-                        help="a node to compose, e.g. nanopos_plant/rig /x/rig x.rig.yaml; "
+                        help="a node to compose, e.g. nanopos_rig/rig /x/rig x.rig.yaml; "
                              "one of: " + ", ".join(sorted(COMPOSABLE)))
     options = parser.parse_args(argv)
 

@@ -21,7 +21,7 @@ from nanopos_controller.retune import RigContext, tuning_rule
 from nanopos_controller.supervisor_settings import supervisor_settings
 from nanopos_estimator.blocks import Answer, BlockEstimator
 from nanopos_estimator.estimator_settings import estimator_settings
-from nanopos_plant.rig_settings import build_loop
+from nanopos_rig.rig_settings import build_loop
 
 from .scenario import Scenario
 
@@ -36,7 +36,7 @@ class PipelineRun:
     sensor_v: np.ndarray
     answers: list            # estimator answers, one per block
     tunings: list            # (block, Decision) for each converged answer
-    plant_changes: list      # nanopos_plant.sample_loop.PlantChange
+    plant_changes: list      # nanopos_rig.sample_loop.PlantChange
     modes: list = dataclasses.field(default_factory=list)   # (block, ModeDecision)
 
 

@@ -50,7 +50,7 @@ from nanopos_estimator.estimator_settings import ESTIMATOR_PARAMETERS, estimator
 from nanopos_estimator.rls import make_settings as vff_settings
 from nanopos_common.paths import config_dir
 from nanopos_plant.presets import load_plant
-from nanopos_plant.rig_settings import PACING_MODES, RIG_PARAMETERS, RigSettings, rig_settings
+from nanopos_rig.rig_settings import PACING_MODES, RIG_PARAMETERS, RigSettings, rig_settings
 
 __all__ = ["NodeLaunch", "Scenario", "load_scenario", "scenario_from_mapping", "GRAPH_TOPICS"]
 
@@ -365,7 +365,7 @@ def scenario_from_mapping(data: Mapping, name: str = "scenario") -> Scenario:
                                                    tracker_lambda_min)
                 except ValueError as err:
                     raise ValueError(f"{path}.supervisor: {err}") from None
-        rig_nodes.append(NodeLaunch("nanopos_plant", "rig", "rig", namespace, rig_params,
+        rig_nodes.append(NodeLaunch("nanopos_rig", "rig", "rig", namespace, rig_params,
                                     RIG_PARAMETERS))
     return Scenario(name, str(data.get("description", "")), float(duration_s), record, rigs,
                     tuple(peers_nodes + rig_nodes), compose)

@@ -72,7 +72,7 @@ import numbers
 
 import numpy as np
 
-from .jit import jit
+from nanopos_common.jit import jit
 
 __all__ = ["ALPHA", "BETA", "IrcTuning", "tune_irc", "PARAM_NAMES", "STATE_SIZE",
            "default_params", "step", "bumpless", "linear_model"]

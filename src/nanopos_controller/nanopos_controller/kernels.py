@@ -16,7 +16,7 @@ import numpy as np
 from . import irc, open_loop
 from . import conditional_pi2
 from . import notch, ppf
-from .jit import jit
+from nanopos_common.jit import jit
 
 __all__ = ["ControlLaw", "LAWS", "get_law", "control_step"]
 

@@ -57,7 +57,7 @@ import numbers
 
 import numpy as np
 
-from .jit import jit
+from nanopos_common.jit import jit
 
 __all__ = ["PARAM_NAMES", "STATE_NAMES", "STATE_SIZE", "NotchDesign", "SEED001_ANF_DESIGN",
            "SEED001_NF_DESIGN", "default_params", "notch_params", "notch_coefficients", "step",

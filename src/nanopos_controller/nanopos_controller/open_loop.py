@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .jit import jit
+from nanopos_common.jit import jit
 
 __all__ = ["PARAM_NAMES", "STATE_SIZE", "step", "default_params"]
 

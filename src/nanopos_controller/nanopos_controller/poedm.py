@@ -51,12 +51,11 @@ import math
 
 import numpy as np
 
+from nanopos_common.modes import CLOSED_LOOP, OPEN_LOOP_IDENTIFICATION
+
 __all__ = ["PoedmSettings", "Poedm", "ModeDecision", "CLOSED_LOOP", "OPEN_LOOP_IDENTIFICATION",
            "VFF_LAMBDA_MIN", "identification_threshold", "check_identification_threshold",
            "observer_weight_for"]
-
-CLOSED_LOOP = 0
-OPEN_LOOP_IDENTIFICATION = 1
 
 # lambda_min of eq. 10 in nanopos_estimator.rls.VffRlsTracker (its min_forgetting_factor
 # default); tests/controller/test_poedm.py checks that the two stay equal.

@@ -3,7 +3,7 @@
 The check predicts the loop the rig will run: the law's exact per-sample arithmetic (a discrete
 linear state space, valid while the output does not saturate) closed around the stage model
 and the DAQ filters, discretised exactly for the zero-order-held DAC at the rig's sample time
-(``nanopos_plant.sample_loop.discretise_chain``: DAC -> W_rc -> gain -> stage -> sensor -> W_aa;
+(``nanopos_plant.chain.discretise_chain``: DAC -> W_rc -> gain -> stage -> sensor -> W_aa;
 the ADC reading ``y_k`` does not depend on ``u_k``, so the loop has no algebraic part).
 
 A law plugs in by adding one entry to ``CONTROLLER_MODELS``: its scheme name mapped to a
@@ -49,10 +49,10 @@ import numpy as np
 
 from nanopos_plant.daq import DaqChain
 from nanopos_plant.modal import ModalPlant
-from nanopos_plant.sample_loop import discretise_chain
+from nanopos_plant.chain import discretise_chain
 
 from . import conditional_pi2, irc, notch, ppf
-from .jit import jit
+from nanopos_common.jit import jit
 from .kernels import get_law
 
 __all__ = ["ControllerModel", "CONTROLLER_MODELS", "DEFAULT_MIN_MODULUS_MARGIN",

@@ -1,1 +1,1 @@
-"""nanopos_plant: the emulated stage, its DAQ chain, references and the rig's sample loop."""
+"""nanopos_plant: the emulated stage and its DAQ chain (models only), references, payload events."""

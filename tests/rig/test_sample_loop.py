@@ -9,7 +9,8 @@ from nanopos_plant.daq import Converter, DaqChain
 from nanopos_plant.payload import make_event, resolve_events
 from nanopos_plant.presets import load_plant
 from nanopos_plant.reference import Constant, Sine, Step, make_reference
-from nanopos_plant.sample_loop import OPEN_LOOP_IDENTIFICATION, SampleLoop, CLOSED_LOOP
+from nanopos_common.modes import CLOSED_LOOP, OPEN_LOOP_IDENTIFICATION
+from nanopos_rig.sample_loop import SampleLoop
 
 FS_HZ = 30000.0
 TS_S = 1.0 / FS_HZ
@@ -168,7 +169,7 @@ def test_filter_above_nyquist_is_refused():
 def test_warm_up_compiles_every_signature_the_blocks_use():
     """After ``warm_up`` no block compiles: neither the usual strided window of the look-ahead
     nor the contiguous one of a block as long as the whole look-ahead."""
-    from nanopos_plant import sample_loop
+    from nanopos_rig import sample_loop
 
     loop = SampleLoop(load_plant("seed000_x"), DaqChain(sensor_noise_std_v=1e-3), TS_S,
                       Step(0.2), seed=1)

@@ -4,7 +4,7 @@ import math
 import pytest
 
 from nanopos_common.checks import ParameterError
-from nanopos_plant.rig_settings import RIG_PARAMETERS, RUNTIME_PARAMETERS, build_loop, rig_settings
+from nanopos_rig.rig_settings import RIG_PARAMETERS, RUNTIME_PARAMETERS, build_loop, rig_settings
 
 NAN, INF = float("nan"), float("inf")
 

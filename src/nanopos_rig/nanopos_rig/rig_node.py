@@ -46,6 +46,7 @@ from nanopos_interfaces.msg import (BlockScalars, ControllerTuning, ModalParamet
                                     ParameterEstimate, SensorBlock, SupervisorMode)
 from nanopos_interfaces.srv import EndpointsMatched
 
+from .lockstep import LockstepBarrier, Pacer
 from .rig_settings import RIG_PARAMETERS, RUNTIME_PARAMETERS, build_loop, rig_settings
 
 __all__ = ["Rig", "main"]
@@ -72,17 +73,6 @@ def _doubles(values: np.ndarray) -> array.array:
     return out
 
 
-class _Peer:
-    """What the rig knows of one lockstep peer: the last block it answered and whether it is
-    considered present."""
-
-    def __init__(self, name: str):
-        self.name = name
-        self.last_block = -1
-        self.present = True
-        self.timeouts = 0
-
-
 class Rig(Node):
     def __init__(self, executor=None, **node_options):
         """``executor``: the one to spin in the loop (a container's, shared with the nodes
@@ -100,12 +90,12 @@ class Rig(Node):
         self.scalars_pub = self.create_publisher(BlockScalars, "scalars", BLOCKS)
         self.clock_pub = self.create_publisher(Clock, "/clock", BLOCKS)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "diagnostics", DEFAULT)
-        self.peers = {name: _Peer(name) for name in ("estimator", "supervisor", "controller")}
-        self.converged_blocks: set[int] = set()
+        self.barrier = LockstepBarrier()
         self.create_subscription(ParameterEstimate, "estimate", self._on_estimate, EVENTS)
         self.create_subscription(SupervisorMode, "mode", self._on_mode, LATCHED)
         self.create_subscription(ControllerTuning, "tuning", self._on_tuning, LATCHED)
         self.runtime = {name: values[name] for name in RUNTIME_PARAMETERS}
+        self.barrier.wait_for(self.runtime["lockstep_peers"])
         self.add_post_set_parameters_callback(self._on_parameters_set)
         self.executor_ = make_executor() if executor is None else executor
         self.executor_.add_node(self)
@@ -116,9 +106,9 @@ class Rig(Node):
         self.answers = None     # (block, Future) while the lockstep wait is on
         self.finished = False
         self.callbacks_run = 0
-        self.started_wall_s = 0.0
         self.last_diagnostics_wall_s = 0.0
         block_s = self.settings.block_size * self.settings.sample_time_s
+        self.pacer = Pacer(block_s)
         self.clock_every = _every_blocks(self.settings.clock_period_s, block_s)
         self.scalars_every = _every_blocks(self.settings.scalars_period_s, block_s)
         self.error_square_sum_v2, self.error_count = 0.0, 0
@@ -133,18 +123,17 @@ class Rig(Node):
                 value = parameter.value
                 self.runtime[parameter.name] = list(value) if isinstance(value, (list, tuple)) \
                     else value
+        self.barrier.wait_for(self.runtime["lockstep_peers"])
 
     # --- answers from the peers -------------------------------------------------------------
     def _on_estimate(self, msg: ParameterEstimate):
         self.callbacks_run += 1
-        self._answered("estimator", msg.block)
-        if msg.converged:
-            self.converged_blocks.add(msg.block)
+        self._came_back("estimator", self.barrier.estimate(msg.block, msg.converged), msg.block)
         self._wake_if_answered()
 
     def _on_mode(self, msg: SupervisorMode):
         self.callbacks_run += 1
-        self._answered("supervisor", msg.block)
+        self._came_back("supervisor", self.barrier.answered("supervisor", msg.block), msg.block)
         self._wake_if_answered()
         if msg.mode != self.loop.mode:
             try:
@@ -156,7 +145,7 @@ class Rig(Node):
 
     def _on_tuning(self, msg: ControllerTuning):
         self.callbacks_run += 1
-        self._answered("controller", msg.block)
+        self._came_back("controller", self.barrier.answered("controller", msg.block), msg.block)
         self._wake_if_answered()
         if not msg.accepted:
             return
@@ -169,26 +158,11 @@ class Rig(Node):
             return
         self.counts["tunings_applied"] += 1
 
-    def _answered(self, peer_name: str, block: int):
-        peer = self.peers[peer_name]
-        peer.last_block = max(peer.last_block, block)
-        if not peer.present:
-            peer.present = True
+    def _came_back(self, peer_name: str, came_back: bool, block: int):
+        if came_back:
             self.get_logger().info(f"lockstep peer {peer_name} is back (block {block})")
 
     # --- the run ----------------------------------------------------------------------------
-    def _lockstep_peers(self):
-        return [self.peers[name] for name in self.runtime["lockstep_peers"] if name]
-
-    def _waiting_for(self, block: int):
-        pending = []
-        for peer in self._lockstep_peers():
-            if not peer.present or peer.last_block >= block:
-                continue
-            if peer.name == "controller" and block not in self.converged_blocks:
-                continue
-            pending.append(peer)
-        return pending
 
     def _wait_for_peers(self, block: int):
         """Spin until every present peer has answered ``block``: the executor runs callbacks
@@ -200,7 +174,7 @@ class Rig(Node):
         timeout_s = self.runtime["lockstep_timeout_s"]
         start = time.perf_counter()
         # the controller's need depends on the estimate: both are checked after each answer
-        pending = self._waiting_for(block)
+        pending = self.barrier.pending(block)
         if not pending:
             self._drain()
         else:
@@ -212,22 +186,21 @@ class Rig(Node):
                     break
                 self.executor_.spin_until_future_complete(
                     self.answers[1], timeout_sec=min(left_s, STOP_CHECK_S))
-                pending = self._waiting_for(block)
+                pending = self.barrier.pending(block)
             self.answers = None
         self.lockstep_wait_s += time.perf_counter() - start
-        self.converged_blocks.discard(block - 1)
+        self.barrier.block_done(block)
 
     def _wake_if_answered(self):
         """Complete the lockstep wait's future once the block waited for is fully answered."""
         if self.answers is not None:
             block, future = self.answers
-            if not future.done() and not self._waiting_for(block):
+            if not future.done() and not self.barrier.pending(block):
                 future.set_result(block)
 
     def _time_out(self, pending, block: int, timeout_s: float):
+        self.barrier.time_out(pending)
         for peer in pending:
-            peer.present = False
-            peer.timeouts += 1
             self.counts["peer_timeouts"] += 1
             self.get_logger().warning(
                 f"lockstep peer {peer.name} silent for {timeout_s:g} s at block {block}; "
@@ -246,11 +219,11 @@ class Rig(Node):
         """Each lockstep peer's nodes: those publishing its answer topic (any name: a user's
         own estimator is a peer as much as ours)."""
         me = self.get_fully_qualified_name()
-        return {peer.name: sorted({node_fqn(i.node_namespace, i.node_name) for i in
-                                   self.get_publishers_info_by_topic(
-                                       self.resolve_topic_name(ANSWER_TOPICS[peer.name]))
-                                   if i.node_namespace.startswith("/")} - {me})
-                for peer in self._lockstep_peers()}
+        return {name: sorted({node_fqn(i.node_namespace, i.node_name) for i in
+                              self.get_publishers_info_by_topic(
+                                  self.resolve_topic_name(ANSWER_TOPICS[name]))
+                              if i.node_namespace.startswith("/")} - {me})
+                for name in self.barrier.waited_for}
 
     def _node_endpoints(self, fqn: str, kind: str) -> list[str]:
         """The names of ``fqn``'s services or subscriptions in the graph (none while it is not
@@ -378,14 +351,13 @@ class Rig(Node):
             return
         self.last_diagnostics_wall_s = now
         sim_s = self.loop.sample_index * self.loop.sample_time_s
-        wall_s = max(now - self.started_wall_s, 1e-9)
+        wall_s = max(now - self.pacer.start_s, 1e-9)
         values = dict(self.counts, clock_period_s=f"{self.settings.clock_period_s:g}",
                       scalars_period_s=f"{self.settings.scalars_period_s:g}",
                       sim_time_s=f"{sim_s:.6f}", wall_time_s=f"{wall_s:.3f}",
                       real_time_factor=f"{sim_s / wall_s:.3f}",
                       lockstep_wait_s=f"{self.lockstep_wait_s:.3f}",
-                      absent_peers=",".join(p.name for p in self._lockstep_peers()
-                                            if not p.present),
+                      absent_peers=",".join(self.barrier.absent()),
                       finished=str(final).lower())
         total = self.settings.total_blocks
         self.get_logger().info(
@@ -399,21 +371,19 @@ class Rig(Node):
 
     def spin(self):
         total = self.settings.total_blocks
-        block_s = self.settings.block_size * self.loop.sample_time_s
         self._wait_for_start()
         self._publish_truth(self.loop.plant_changes[0])
-        self.started_wall_s = time.perf_counter()
+        self.pacer.start(time.perf_counter())
         k = 0
         while rclpy.ok() and not stop_requested() and (total == 0 or k < total):
             block = self.loop.run_block(self.settings.block_size)
             pacing = self.runtime["pacing"]
             if pacing == "realtime":
-                deadline = self.started_wall_s + (k + 1) * block_s
-                lateness = time.perf_counter() - deadline
-                if lateness > 0:
+                if self.pacer.late(k, time.perf_counter()):
                     self.counts["deadline_misses"] += 1
-                while time.perf_counter() < deadline and not stop_requested():
-                    self.executor_.spin_once(timeout_sec=max(0.0, deadline - time.perf_counter()))
+                due_s = self.pacer.due_s(k)
+                while time.perf_counter() < due_s and not stop_requested():
+                    self.executor_.spin_once(timeout_sec=max(0.0, due_s - time.perf_counter()))
             self._publish_block(block, last=total > 0 and k == total - 1)
             if pacing == "lockstep":
                 self._wait_for_peers(block.index)

@@ -1,0 +1,24 @@
+from setuptools import find_packages, setup
+
+package_name = 'nanopos_rig'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='nanopos developers',
+    maintainer_email='nanopos@example.invalid',
+    description='The rig: sample loop over the stage models and a control law, lockstep barrier and pacer, the rig node.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'rig = nanopos_rig.rig_node:main',
+        ],
+    },
+)
