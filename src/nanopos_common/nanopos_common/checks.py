@@ -10,17 +10,20 @@ several), the ``value`` and, for an array, the ``index`` of the item (from 1), s
 can say where the user wrote it (``ParameterError.at``).
 
 A settings module runs ``check_values`` first, then its rules across parameters, refusing with
-``fail`` in the same form.
+``fail`` in the same form. ``finite`` and ``positive`` are the number checks of the pure
+modules' arguments (a ``ValueError`` naming the argument: ``sample_time_s must be a finite
+number > 0, got -1.0``).
 """
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Any, Mapping, NoReturn, Sequence
 
 from .schema import Parameter
 
 __all__ = ["ParameterError", "check_values", "check_value", "fail", "constraint_text",
-           "bound_text", "inclusive_bounds"]
+           "bound_text", "inclusive_bounds", "finite", "positive"]
 
 _NO_VALUE = object()
 
@@ -54,6 +57,27 @@ class ParameterError(ValueError):
         """The message with ``where`` (e.g. a scenario path) in place of the parameter."""
         text = f"{where}: {self.reason}"
         return f"{text}, got {self.value!r}" if self.has_value else text
+
+
+def _is_finite_number(value) -> bool:
+    return (isinstance(value, numbers.Real) and not isinstance(value, bool)
+            and math.isfinite(value))
+
+
+def finite(name: str, value) -> float:
+    """``value`` as a float, or a ``ValueError`` naming ``name`` unless it is a finite number."""
+    if not _is_finite_number(value):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    return float(value)
+
+
+def positive(name: str, value, *, allow_zero: bool = False) -> float:
+    """``value`` as a float, or a ``ValueError`` naming ``name`` unless it is a finite number
+    > 0 (>= 0 with ``allow_zero``)."""
+    if not (_is_finite_number(value) and (value > 0 or (allow_zero and value == 0))):
+        raise ValueError(f"{name} must be a finite number {'>=' if allow_zero else '>'} 0, "
+                         f"got {value!r}")
+    return float(value)
 
 
 def fail(owner: str, keys: str | Sequence[str], value: Any, reason: str, *,
