@@ -7,6 +7,7 @@ import os
 import numpy as np
 import pytest
 
+from nanopos_common.stamps import seconds
 from nanopos_bringup.bag import BagReader
 from nanopos_bringup.launch import launch
 from nanopos_bringup.scenario import load_scenario
@@ -26,7 +27,7 @@ def test_estimates_track_the_recorded_truth(tmp_path):
         else:
             blocks.append(msg.block)
             if msg.converged:
-                estimates.append((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, msg))
+                estimates.append((seconds(msg.header.stamp), msg))
     assert blocks == list(range(120))
     assert len(truth) == 2 and truth[1][0] == pytest.approx(0.05)
     for window, (start_s, omega, sigma) in ((0, truth[0]), (1, truth[1])):

@@ -29,6 +29,7 @@ import numpy as np
 import yaml
 from scipy import signal
 
+from nanopos_common.stamps import seconds
 from nanopos_controller.metrics import iae, ise, itae, max_abs, rms
 from nanopos_plant.modal import ModalPlant
 from nanopos_common.paths import config_dir
@@ -232,7 +233,7 @@ class Report:
 
 
 def _stamp_s(msg) -> float:
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    return seconds(msg.header.stamp)
 
 
 class _Estimate(NamedTuple):

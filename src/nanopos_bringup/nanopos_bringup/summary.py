@@ -16,6 +16,7 @@ from typing import Mapping
 import numpy as np
 from rclpy.serialization import deserialize_message
 
+from nanopos_common.stamps import seconds
 from nanopos_controller.metrics import rms
 
 from .bag import BagReader
@@ -143,13 +144,13 @@ def read_axes(bag_dir: pathlib.Path):
             sensor.setdefault(namespace, []).append(np.asarray(msg.sensor_v))
         elif leaf == "truth":
             f1_hz = msg.omega_n_rad_s[0] / (2 * math.pi)
-            time_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            time_s = seconds(msg.header.stamp)
             axis.truth.append((time_s, f1_hz, msg.reason))
             truth_f1.setdefault(namespace, []).append((time_s, f1_hz))
         elif leaf == "estimate":
             axis.estimates_total += 1
             if msg.converged:
-                time_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+                time_s = seconds(msg.header.stamp)
                 f_hz = msg.omega_n_rad_s / (2 * math.pi)
                 true_hz = [f for t, f in truth_f1.get(namespace, []) if t <= time_s]
                 err = 100 * (f_hz / true_hz[-1] - 1) if true_hz else math.nan
@@ -159,7 +160,7 @@ def read_axes(bag_dir: pathlib.Path):
                 axis.tunings_accepted += 1
                 axis.tuning_blocks.append(msg.block)
             else:
-                time_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+                time_s = seconds(msg.header.stamp)
                 axis.tunings_refused.append((time_s, msg.reason))
         elif leaf == "diagnostics":
             for status in msg.status:

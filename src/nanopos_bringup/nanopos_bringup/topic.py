@@ -17,6 +17,8 @@ import rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from nanopos_common.stamps import seconds
+
 from .graph import DISCOVERY_CAP_S, tool_node, wait_for_graph
 
 __all__ = ["list_topics", "topic_info", "topic_types", "echo", "hz"]
@@ -163,7 +165,7 @@ def hz(topic: str, *, window: int = 1000, duration_s: float = 0.0, wait_s: float
         wall.append(time.monotonic())
         stamp = getattr(getattr(msg, "header", None), "stamp", None) or getattr(msg, "clock", None)
         if stamp is not None:
-            sim.append(stamp.sec + stamp.nanosec * 1e-9)
+            sim.append(seconds(stamp))
         del wall[:-window], sim[:-window]
 
     def report():

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from builtin_interfaces.msg import Time
 
-__all__ = ["stamp", "stamp_from_ns"]
+__all__ = ["stamp", "stamp_from_ns", "seconds"]
 
 
 def stamp_from_ns(time_ns: int) -> Time:
@@ -15,3 +15,9 @@ def stamp_from_ns(time_ns: int) -> Time:
 def stamp(time_s: float) -> Time:
     """``time_s`` seconds (>= 0), rounded to the nanosecond, as a stamp."""
     return stamp_from_ns(int(round(time_s * 1e9)))
+
+
+def seconds(time_stamp) -> float:
+    """A stamp (``builtin_interfaces/Time``, or a decoded one with ``sec`` and ``nanosec``) in
+    seconds."""
+    return time_stamp.sec + time_stamp.nanosec * 1e-9

@@ -13,6 +13,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
+from nanopos_common.stamps import seconds
 from nanopos_common.acks import wait_for_acks
 from nanopos_common.diagnostics import diagnostic_array
 from nanopos_common.entry import run_node
@@ -26,10 +27,6 @@ from . import stability
 from .retune import Decision, decide
 
 __all__ = ["Controller", "main"]
-
-
-def _seconds(stamp) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
 
 
 class Controller(Node):
@@ -58,7 +55,7 @@ class Controller(Node):
             return
         self.last_estimate = msg
         decision = self.retuner.answer(msg.omega_n_rad_s, msg.zeta, msg.sigma,
-                                       _seconds(msg.header.stamp), mode=msg.mode)
+                                       seconds(msg.header.stamp), mode=msg.mode)
         self._publish(msg, decision)
 
     def _publish(self, estimate: ParameterEstimate, decision: Decision):
