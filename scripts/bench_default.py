@@ -34,10 +34,11 @@ import sys
 import tempfile
 import time
 
+import bootstrap  # noqa: E402,F401  (puts src/ packages on sys.path)
 import psutil
 import yaml
 
-import bootstrap  # noqa: E402,F401  (puts src/ packages on sys.path)
+# isort: split
 from bench_graph import load, machine  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
@@ -108,8 +109,13 @@ def rclpy_floor(n_blocks: int, per_block: dict, block_size: int, supervisor: boo
 
     from nanopos_common.entry import make_executor
     from nanopos_common.qos import BLOCKS, EVENTS, LATCHED
-    from nanopos_interfaces.msg import (BlockScalars, ControllerTuning, ParameterEstimate,
-                                        SensorBlock, SupervisorMode)
+    from nanopos_interfaces.msg import (
+        BlockScalars,
+        ControllerTuning,
+        ParameterEstimate,
+        SensorBlock,
+        SupervisorMode,
+    )
 
     rclpy.init(args=["floor"])
     executor = make_executor()
@@ -230,7 +236,7 @@ def main() -> int:
     graph = "processes" if args.processes else "composed"
     target = TARGET_RTF_SUPERVISOR if args.supervisor else TARGET_RTF
     rtf, cpu_us = statistics.median(rtfs), statistics.median(cpus)
-    print(f"traffic per block: " + ", ".join(f"{t} {n:.3f}" for t, n in per_block.items()
+    print("traffic per block: " + ", ".join(f"{t} {n:.3f}" for t, n in per_block.items()
                                               if t != "blocks"))
     print(f"default{' + supervisor' if args.supervisor else ''}, {graph}, recorded, 1 ms blocks:")
     print(f"  real-time factor from outside: median {rtf:.2f} (min {min(rtfs):.2f}, max "

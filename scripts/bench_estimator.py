@@ -9,11 +9,12 @@ the kernel (numba, cached on disk) and is not timed. The budget is 1 us per samp
 from __future__ import annotations
 
 import argparse
-import pathlib
 import sys
 import time
 
-from bootstrap import ROOT  # noqa: E402  (puts src/ packages on sys.path)
+import bootstrap  # noqa: F401  (puts src/ packages on sys.path)
+
+# isort: split
 
 import numpy as np  # noqa: E402
 

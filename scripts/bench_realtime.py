@@ -72,10 +72,8 @@ import sys
 import threading
 import time
 
-import numpy as np
-
 import bench_graph as bg
-
+import numpy as np
 
 PROBE_NAME = "/bench_probe"
 

@@ -72,8 +72,8 @@ def main():
     without_rtf = [r.rtf for r in runs[False]]
 
     def cpu_per_block(run, kinds=None):
-        labels = [l for l in run.nodes if kinds is None or l.split(".")[-1] in kinds]
-        return 1e6 * sum(run.run_cpu(l) for l in labels) / max(run.blocks, 1)
+        labels = [name for name in run.nodes if kinds is None or name.split(".")[-1] in kinds]
+        return 1e6 * sum(run.run_cpu(name) for name in labels) / max(run.blocks, 1)
 
     print()
     print(f"{'':<22}{'RTF (each run)':>28}{'median':>9}{'CPU us/block, all':>20}"

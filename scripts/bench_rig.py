@@ -7,20 +7,20 @@ scipy.signal.dlsim on the same linear system (no quantisation, no control law) i
     python scripts/bench_rig.py [--seconds 5]
 """
 import argparse
-import pathlib
-import sys
 import time
 
-from bootstrap import ROOT  # noqa: E402  (puts src/ packages on sys.path)
+import bootstrap  # noqa: F401  (puts src/ packages on sys.path)
+
+# isort: split
 
 import numpy as np  # noqa: E402
 from scipy import signal  # noqa: E402
 
 from nanopos_controller.kernels import LAWS  # noqa: E402
+from nanopos_plant.chain import discretise_chain  # noqa: E402
 from nanopos_plant.daq import Converter, DaqChain  # noqa: E402
 from nanopos_plant.presets import load_plant  # noqa: E402
 from nanopos_plant.reference import Triangle  # noqa: E402
-from nanopos_plant.chain import discretise_chain  # noqa: E402
 from nanopos_rig.sample_loop import SampleLoop  # noqa: E402
 
 SAMPLE_RATE_HZ = 30000.0
@@ -58,7 +58,8 @@ def main():
     daq = DaqChain(dac=Converter(16), adc=Converter(16), sensor_noise_std_v=1e-4,
                    reconstruction_cutoff_hz=10e3, anti_aliasing_cutoff_hz=10e3)
     dlsim = _dlsim_factor(args.seconds, daq, plant)
-    print(f"4-mode X axis + DAQ chain ({discretise_chain(plant, daq, 1 / SAMPLE_RATE_HZ).a.shape[0]}"
+    n_states = discretise_chain(plant, daq, 1 / SAMPLE_RATE_HZ).a.shape[0]
+    print(f"4-mode X axis + DAQ chain ({n_states}"
           f" states), {SAMPLE_RATE_HZ:g} Hz, {args.seconds:g} simulated s per case")
     print(f"scipy.signal.dlsim (linear part only): {dlsim:8.1f} x real time")
     print(f"{'law':<12}{'block':>8}{'x real time':>14}{'ratio to dlsim':>16}")

@@ -10,16 +10,21 @@ from __future__ import annotations
 
 import argparse
 import math
-import pathlib
 import sys
 import time
 
-from bootstrap import ROOT  # noqa: E402  (puts src/ packages on sys.path)
+import bootstrap  # noqa: F401  (puts src/ packages on sys.path)
+
+# isort: split
 
 import numpy as np  # noqa: E402
 
-from nanopos_estimator.rls import (DeltaRlsTracker, FfRlsTracker, RlsTracker,  # noqa: E402
-                                   VffRlsTracker)
+from nanopos_estimator.rls import (  # noqa: E402
+    DeltaRlsTracker,
+    FfRlsTracker,
+    RlsTracker,
+    VffRlsTracker,
+)
 from nanopos_plant.daq import Converter, DaqChain  # noqa: E402
 from nanopos_plant.modal import ModalPlant  # noqa: E402
 from nanopos_plant.reference import Constant  # noqa: E402

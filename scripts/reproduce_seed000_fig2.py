@@ -27,7 +27,9 @@ import pathlib
 import sys
 import time
 
-from bootstrap import ROOT  # noqa: E402  (puts src/ packages on sys.path)
+from bootstrap import ROOT  # noqa: E402,F401  (puts src/ packages on sys.path)
+
+# isort: split
 
 import matplotlib  # noqa: E402
 
@@ -162,8 +164,8 @@ def main(argv=None) -> int:
         print(f"\n{name} AXIS: {fit.peaks_found} peaks in the band, relative RMS misfit "
               f"{fit.relative_rms:.2e}, {fit.frf.frequency_hz.size} bins, coherence >= "
               f"{fit.frf.coherence.min():.4f}")
-        print(f"  mode | Table I: f Hz    zeta      sigma | fitted: f Hz      zeta       sigma "
-              f"| error %: f       zeta    sigma")
+        print("  mode | Table I: f Hz    zeta      sigma | fitted: f Hz      zeta       sigma "
+              "| error %: f       zeta    sigma")
         for i, (m, t, e) in enumerate(zip(fit.plant.modes, truth.modes, errs), start=1):
             print(f"  {i:4d} | {t.omega_n_rad_s / (2 * math.pi):15.1f} {t.zeta:8.4f} "
                   f"{t.sigma:10.0f} | {m.omega_n_rad_s / (2 * math.pi):13.3f} {m.zeta:9.6f} "

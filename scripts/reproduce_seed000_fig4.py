@@ -27,17 +27,22 @@ import math
 import pathlib
 import sys
 
-from bootstrap import ROOT  # noqa: E402  (puts src/ packages on sys.path)
+from bootstrap import ROOT  # noqa: E402,F401  (puts src/ packages on sys.path)
+
+# isort: split
 
 import matplotlib  # noqa: E402
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-
 import reproduce_seed000_table2 as table2  # noqa: E402
-from nanopos_estimator.algebraic import (VARIANTS, convergence_trace,  # noqa: E402
-                                         estimate_parameters)
+
+from nanopos_estimator.algebraic import (  # noqa: E402
+    VARIANTS,
+    convergence_trace,
+    estimate_parameters,
+)
 from nanopos_plant.presets import load_plant  # noqa: E402
 
 SAMPLE_TIME_S = table2.SAMPLE_TIME_S

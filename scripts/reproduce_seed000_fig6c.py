@@ -38,7 +38,9 @@ import math
 import pathlib
 import sys
 
-from bootstrap import ROOT  # noqa: E402  (puts src/ packages on sys.path)
+from bootstrap import ROOT  # noqa: E402,F401  (puts src/ packages on sys.path)
+
+# isort: split
 
 import matplotlib  # noqa: E402
 
@@ -49,12 +51,12 @@ import scipy.optimize  # noqa: E402
 
 from nanopos_controller import irc, stability  # noqa: E402
 from nanopos_estimator.algebraic import estimate_parameters  # noqa: E402
+from nanopos_plant.chain import discretise_chain  # noqa: E402
 from nanopos_plant.daq import Converter, DaqChain  # noqa: E402
 from nanopos_plant.modal import ModalPlant  # noqa: E402
 from nanopos_plant.payload import PayloadEvent  # noqa: E402
 from nanopos_plant.presets import load_plant  # noqa: E402
 from nanopos_plant.reference import Sine, Step  # noqa: E402
-from nanopos_plant.chain import discretise_chain  # noqa: E402
 from nanopos_rig.sample_loop import SampleLoop  # noqa: E402
 
 SAMPLE_TIME_S = 1.0 / 30e3           # Sec. II, "about 30 kS/s"

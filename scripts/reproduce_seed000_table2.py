@@ -16,10 +16,11 @@ from __future__ import annotations
 
 import argparse
 import functools
-import pathlib
 import sys
 
-from bootstrap import ROOT  # noqa: E402  (puts src/ packages on sys.path)
+import bootstrap  # noqa: F401  (puts src/ packages on sys.path)
+
+# isort: split
 
 import numpy as np  # noqa: E402
 
@@ -137,8 +138,8 @@ def table_two(n_seeds: int) -> None:
 
 
 def no_excitation(n_seeds: int) -> None:
-    print(f"\nNO EXCITATION: estimates accepted 50-500 ms after the step (mode-1 ringing "
-          f"below 8 % of its start)")
+    print("\nNO EXCITATION: estimates accepted 50-500 ms after the step (mode-1 ringing "
+          "below 8 % of its start)")
     for name, settings in METHODS:
         for snr_db in (None, 60.0):
             rows = estimates_for("step", snr_db, condition_seeds(snr_db, n_seeds), settings,

@@ -45,10 +45,11 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
-import pathlib
 import sys
 
-from bootstrap import ROOT  # noqa: E402  (puts src/ packages on sys.path)
+import bootstrap  # noqa: F401  (puts src/ packages on sys.path)
+
+# isort: split
 
 import numpy as np  # noqa: E402
 
@@ -249,8 +250,8 @@ def main(argv=None) -> int:
                       f"period ({1e3 * TRIANGLE_PERIOD_S:.1f} ms) from t = 0", um_row=True)
     print_index_table(cross, "record",
                       f"  same, whole record (0-{DURATION_S:g} s)")
-    print(f"\nSAME CASES AS ONE-AXIS PAYLOAD EVENTS at 0.1 s (payload_up.yaml: X axis 716.2 -> "
-          f"505 Hz; payload_down.yaml: Y axis 505 -> 716.2 Hz; windows from the event)")
+    print("\nSAME CASES AS ONE-AXIS PAYLOAD EVENTS at 0.1 s (payload_up.yaml: X axis 716.2 -> "
+          "505 Hz; payload_down.yaml: Y axis 505 -> 716.2 Hz; windows from the event)")
     print_estimator_table(payload, "  estimator")
     print_index_table(payload, "period", "  controller, first triangle period after the event")
     print(f"\nUnits: ours are in sensor volts (ISE in V^2 s, IAE in V s, ITAE in V s^2). At "

@@ -34,15 +34,15 @@ from __future__ import annotations
 
 import argparse
 import math
-import pathlib
-import sys
 import time
 
 import bootstrap  # noqa: E402,F401  (puts src/ packages on sys.path)
 
-import numpy as np  # noqa: E402
+# isort: split
 
+import numpy as np  # noqa: E402
 import reproduce_seed001_table2 as t2  # noqa: E402
+
 from nanopos_bringup.pipeline import run_pipeline  # noqa: E402
 from nanopos_bringup.scenario import scenario_from_mapping  # noqa: E402
 

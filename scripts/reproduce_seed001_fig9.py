@@ -31,17 +31,17 @@ the ringing left by a disturbance (or by POEDM's identification) decays. PNG:
 from __future__ import annotations
 
 import math
-import pathlib
-import sys
 
-from bootstrap import ROOT  # noqa: E402  (puts src/ packages on sys.path)
+from bootstrap import ROOT  # noqa: E402,F401  (puts src/ packages on sys.path)
+
+# isort: split
 
 import numpy as np  # noqa: E402
 
 from nanopos_controller import notch, ppf  # noqa: E402
+from nanopos_plant.chain import discretise_chain  # noqa: E402
 from nanopos_plant.daq import DaqChain  # noqa: E402
 from nanopos_plant.modal import ModalPlant  # noqa: E402
-from nanopos_plant.chain import discretise_chain  # noqa: E402
 
 SAMPLE_TIME_S = 1e-4
 ZETA = 0.01

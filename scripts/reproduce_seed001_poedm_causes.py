@@ -32,15 +32,15 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
-import pathlib
-import sys
 import time
 
 import bootstrap  # noqa: E402,F401  (puts src/ packages on sys.path)
 
-import numpy as np  # noqa: E402
+# isort: split
 
+import numpy as np  # noqa: E402
 import reproduce_seed001_table2 as t2  # noqa: E402
+
 from nanopos_controller.poedm import VFF_LAMBDA_MIN  # noqa: E402
 from nanopos_rig import sample_loop  # noqa: E402
 

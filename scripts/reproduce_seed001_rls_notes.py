@@ -33,15 +33,15 @@ from __future__ import annotations
 import argparse
 import itertools
 import math
-import pathlib
-import sys
 import time
 
 import bootstrap  # noqa: E402,F401  (puts src/ packages on sys.path)
 
-import numpy as np  # noqa: E402
+# isort: split
 
+import numpy as np  # noqa: E402
 import reproduce_seed001_table1 as t1  # noqa: E402
+
 from nanopos_estimator.rls import track_resonance  # noqa: E402
 from nanopos_plant.daq import Converter, DaqChain  # noqa: E402
 from nanopos_plant.payload import SetModeEvent  # noqa: E402
@@ -54,7 +54,7 @@ CHANGE_S = t1.CHANGE_S
 
 
 def settle_ms(track, change_s=CHANGE_S, target_hz=t1.AFTER_HZ) -> float:
-    """ms after ``change_s`` from which the estimate stays within 5 % of ``target_hz``."""
+    """Ms after ``change_s`` from which the estimate stays within 5 % of ``target_hz``."""
     f_hz = track.omega_n_rad_s / (2 * math.pi)
     after = track.time_s >= change_s
     outside = np.flatnonzero(after & ~(np.abs(f_hz - target_hz) <= t1.BAND * target_hz))

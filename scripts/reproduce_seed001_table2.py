@@ -88,18 +88,23 @@ import itertools
 import math
 import pathlib
 import statistics
-import sys
 import time
 
-from bootstrap import ROOT  # noqa: E402  (puts src/ packages on sys.path)
+from bootstrap import ROOT  # noqa: E402,F401  (puts src/ packages on sys.path)
+
+# isort: split
 
 import numpy as np  # noqa: E402
 
-from nanopos_bringup.pipeline import (PipelineRun, run_pipeline, run_stale,  # noqa: E402
-                                      run_truth_tuned)
+from nanopos_bringup.pipeline import (  # noqa: E402
+    PipelineRun,
+    run_pipeline,
+    run_stale,
+    run_truth_tuned,
+)
 from nanopos_bringup.scenario import Scenario, scenario_from_mapping  # noqa: E402
-from nanopos_controller import notch, ppf  # noqa: E402
 from nanopos_common.jit import jit  # noqa: E402
+from nanopos_controller import notch, ppf  # noqa: E402
 from nanopos_controller.poedm import PoedmSettings, observer_weight_for  # noqa: E402
 from nanopos_controller.stability import check_plant_loop  # noqa: E402
 from nanopos_plant.daq import Converter, DaqChain  # noqa: E402

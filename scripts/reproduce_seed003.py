@@ -15,7 +15,9 @@ import math
 import pathlib
 import sys
 
-from bootstrap import ROOT  # noqa: E402  (puts src/ packages on sys.path)
+from bootstrap import ROOT  # noqa: E402,F401  (puts src/ packages on sys.path)
+
+# isort: split
 
 import matplotlib  # noqa: E402
 import matplotlib.patches  # noqa: E402

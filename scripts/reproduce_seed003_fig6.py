@@ -35,7 +35,9 @@ import math
 import pathlib
 import sys
 
-from bootstrap import ROOT  # noqa: E402  (puts src/ packages on sys.path)
+from bootstrap import ROOT  # noqa: E402,F401  (puts src/ packages on sys.path)
+
+# isort: split
 
 import matplotlib  # noqa: E402
 
@@ -43,14 +45,15 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import scipy.signal  # noqa: E402
+from reproduce_seed003_windup import RoundedTriangle, Table  # noqa: E402
 
 from nanopos_controller import conditional_pi2 as cpi2  # noqa: E402
 from nanopos_controller import irc, pi2, stability  # noqa: E402
+from nanopos_plant.chain import discretise_chain  # noqa: E402
 from nanopos_plant.daq import Converter, DaqChain  # noqa: E402
 from nanopos_plant.presets import load_plant  # noqa: E402
 from nanopos_plant.reference import Triangle  # noqa: E402
-from nanopos_plant.sample_loop import SampleLoop, discretise_chain  # noqa: E402
-from reproduce_seed003_windup import RoundedTriangle, Table  # noqa: E402
+from nanopos_rig.sample_loop import SampleLoop  # noqa: E402
 
 SAMPLE_TIME_S = 20e-6
 AMPLITUDE_UM, FREQUENCY_HZ = 1.0, 50.0

@@ -22,7 +22,9 @@ import dataclasses
 import pathlib
 import sys
 
-from bootstrap import ROOT  # noqa: E402  (puts src/ packages on sys.path)
+from bootstrap import ROOT  # noqa: E402,F401  (puts src/ packages on sys.path)
+
+# isort: split
 
 import matplotlib  # noqa: E402
 
@@ -33,10 +35,10 @@ import scipy.signal  # noqa: E402
 
 from nanopos_controller import conditional_pi2 as cpi2  # noqa: E402
 from nanopos_controller import pi2  # noqa: E402
+from nanopos_plant.chain import discretise_chain  # noqa: E402
 from nanopos_plant.daq import Converter, DaqChain  # noqa: E402
 from nanopos_plant.presets import load_plant  # noqa: E402
 from nanopos_plant.reference import Reference, Triangle  # noqa: E402
-from nanopos_plant.chain import discretise_chain  # noqa: E402
 from nanopos_rig.sample_loop import SampleLoop  # noqa: E402
 
 SAMPLE_TIME_S = 20e-6  # Sec. 2.2
@@ -220,7 +222,7 @@ def plot_fig7(path, free, peak_v, laws, results):
             ax.plot(result.time_s, 1e3 * result.error_um, color=colour, lw=lw,
                     label=f"{'without' if label == plain else 'with'} anti-windup ({label})")
         ax.set_ylabel("error r − y (nm)")
-        ax.set_title(f"DAC limit 0.9 × peak voltage" if fraction == 0.9 else
+        ax.set_title("DAC limit 0.9 × peak voltage" if fraction == 0.9 else
                      "DAC limit 0.8 × peak voltage", fontsize=10)
         ax.legend(loc="upper right", fontsize=8)
     ax = axes[3]

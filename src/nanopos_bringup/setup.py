@@ -14,7 +14,9 @@ setup(
     zip_safe=True,
     maintainer='nanopos developers',
     maintainer_email='nanopos@example.invalid',
-    description='Scenarios, scripted launch, MCAP recorder and replayer, topic inspection and reports.',
+    description=(
+        'Scenarios, scripted launch, MCAP recorder and replayer, topic inspection and '
+        'reports.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -14,7 +14,9 @@ setup(
     zip_safe=True,
     maintainer='nanopos developers',
     maintainer_email='nanopos@example.invalid',
-    description='ROS-side helpers shared by every nanopos node: QoS profiles, parameter declaration and validation, diagnostics, node entry points.',
+    description=(
+        'ROS-side helpers shared by every nanopos node: QoS profiles, parameter '
+        'declaration and validation, diagnostics, node entry points.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

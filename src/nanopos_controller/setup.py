@@ -14,7 +14,9 @@ setup(
     zip_safe=True,
     maintainer='nanopos developers',
     maintainer_email='nanopos@example.invalid',
-    description='Control-law kernels, tuning rules, stability checks, the controller and supervisor nodes.',
+    description=(
+        'Control-law kernels, tuning rules, stability checks, the controller and '
+        'supervisor nodes.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -14,7 +14,9 @@ setup(
     zip_safe=True,
     maintainer='nanopos developers',
     maintainer_email='nanopos@example.invalid',
-    description='Online parameter estimation: algebraic estimator with EWMA/EWMSTD re-initiation, RLS family.',
+    description=(
+        'Online parameter estimation: algebraic estimator with EWMA/EWMSTD re-initiation, '
+        'RLS family.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -14,6 +14,8 @@ setup(
     zip_safe=True,
     maintainer='nanopos developers',
     maintainer_email='nanopos@example.invalid',
-    description='The emulated stage: modal model, DAQ chain and its discretisation, payload events, references, stage identification.',
+    description=(
+        'The emulated stage: modal model, DAQ chain and its discretisation, payload '
+        'events, references, stage identification.'),
     license='Apache-2.0',
 )

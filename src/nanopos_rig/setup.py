@@ -14,7 +14,9 @@ setup(
     zip_safe=True,
     maintainer='nanopos developers',
     maintainer_email='nanopos@example.invalid',
-    description='The rig: sample loop over the stage models and a control law, lockstep barrier and pacer, the rig node.',
+    description=(
+        'The rig: sample loop over the stage models and a control law, lockstep barrier '
+        'and pacer, the rig node.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

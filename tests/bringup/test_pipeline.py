@@ -89,7 +89,7 @@ def test_pi2_windup_scenario_recovers_from_every_saturation():
 
 @pytest.mark.parametrize("seed", range(5))
 def test_poedm_recentres_the_notch_after_the_resonance_moves(seed):
-    """seed 001 Sec. 5 (poedm.yaml, 56 -> 40 Hz at 6 s): the supervisor leaves closed loop
+    """Seed 001 Sec. 5 (poedm.yaml, 56 -> 40 Hz at 6 s): the supervisor leaves closed loop
     after the change, the notch is re-centred within 2 Hz of 40 Hz from the identification's
     estimates, and the loop is closed again."""
     import math

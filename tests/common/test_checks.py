@@ -4,8 +4,7 @@ import math
 
 import pytest
 
-from nanopos_common.checks import (ParameterError, check_values, constraint_text,
-                                   inclusive_bounds)
+from nanopos_common.checks import ParameterError, check_values, constraint_text, inclusive_bounds
 from nanopos_common.schema import Parameter
 
 SCHEMA = (

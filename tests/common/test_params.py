@@ -13,12 +13,18 @@ from rclpy.parameter import Parameter as RosParameter  # noqa: E402
 from nanopos_bringup.recorder_node import RECORDER_PARAMETERS, _validate  # noqa: E402
 from nanopos_common.checks import constraint_text, inclusive_bounds  # noqa: E402
 from nanopos_common.params import declare_schema  # noqa: E402
-from nanopos_controller.controller_settings import (CONTROLLER_PARAMETERS,  # noqa: E402
-                                                    controller_settings)
-from nanopos_controller.supervisor_settings import (SUPERVISOR_PARAMETERS,  # noqa: E402
-                                                    supervisor_settings)
-from nanopos_estimator.estimator_settings import (ESTIMATOR_PARAMETERS,  # noqa: E402
-                                                  estimator_settings)
+from nanopos_controller.controller_settings import (  # noqa: E402
+    CONTROLLER_PARAMETERS,
+    controller_settings,
+)
+from nanopos_controller.supervisor_settings import (  # noqa: E402
+    SUPERVISOR_PARAMETERS,
+    supervisor_settings,
+)
+from nanopos_estimator.estimator_settings import (  # noqa: E402
+    ESTIMATOR_PARAMETERS,
+    estimator_settings,
+)
 from nanopos_rig.rig_settings import RIG_PARAMETERS, rig_settings  # noqa: E402
 
 SCHEMAS = {"rig": (RIG_PARAMETERS, rig_settings),

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from nanopos_controller import irc, kernels
+from nanopos_plant.chain import discretise_chain
 from nanopos_plant.daq import DaqChain
 from nanopos_plant.modal import ModalPlant, payload_scaled
 from nanopos_plant.presets import load_plant
 from nanopos_plant.reference import Step, Triangle
-from nanopos_plant.chain import discretise_chain
 from nanopos_rig.sample_loop import SampleLoop
 
 SAMPLE_TIME_S = 1.0 / 30e3

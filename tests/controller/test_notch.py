@@ -6,15 +6,23 @@ import math
 
 import numpy as np
 import pytest
+from seed001_loop import (
+    SAMPLE_TIME_S,
+    W40,
+    W56,
+    check_kernel_is_its_linear_model,
+    naive_law,
+    stage,
+    steady_amplitude,
+    swap_jump,
+)
 
 from nanopos_controller import kernels, notch
-from nanopos_controller.retune import EstimateBounds, RULES, RigContext, decide
+from nanopos_controller.retune import RULES, EstimateBounds, RigContext, decide
 from nanopos_controller.stability import check_plant_loop
 from nanopos_plant.daq import DaqChain
 from nanopos_plant.reference import Step, Triangle
 from nanopos_rig.sample_loop import SampleLoop
-from seed001_loop import (SAMPLE_TIME_S, W40, W56, check_kernel_is_its_linear_model, naive_law,
-                          stage, steady_amplitude, swap_jump)
 
 ANF = notch.SEED001_ANF_DESIGN
 NF = notch.SEED001_NF_DESIGN

@@ -11,10 +11,10 @@ from nanopos_controller import conditional_pi2 as cpi2
 from nanopos_controller import kernels, pi2, stability
 from nanopos_controller.controller_settings import controller_settings
 from nanopos_controller.retune import RULES, RigContext, decide, pi2_loop_for
+from nanopos_plant.chain import discretise_chain
 from nanopos_plant.daq import Converter, DaqChain
 from nanopos_plant.presets import load_plant
 from nanopos_plant.reference import Triangle
-from nanopos_plant.chain import discretise_chain
 from nanopos_rig.sample_loop import SampleLoop
 
 SAMPLE_TIME_S = 20e-6  # seed 003, Sec. 2.2

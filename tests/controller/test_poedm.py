@@ -6,18 +6,24 @@ import math
 
 import numpy as np
 import pytest
+from seed001_loop import SAMPLE_TIME_S, W40, stage
 
-from nanopos_controller.poedm import (CLOSED_LOOP, OPEN_LOOP_IDENTIFICATION, VFF_LAMBDA_MIN,
-                                      Poedm, PoedmSettings, check_identification_threshold,
-                                      identification_threshold, observer_weight_for)
+from nanopos_controller.poedm import (
+    CLOSED_LOOP,
+    OPEN_LOOP_IDENTIFICATION,
+    VFF_LAMBDA_MIN,
+    Poedm,
+    PoedmSettings,
+    check_identification_threshold,
+    identification_threshold,
+    observer_weight_for,
+)
 from nanopos_controller.supervisor_settings import supervisor_settings
 from nanopos_estimator.blocks import BlockEstimator
 from nanopos_estimator.rls import VffRlsTracker, make_settings
 from nanopos_plant.daq import DaqChain
 from nanopos_plant.reference import Triangle
 from nanopos_rig.sample_loop import SampleLoop
-
-from seed001_loop import SAMPLE_TIME_S, W40, stage
 
 W = 2 * math.pi * 40.0
 R = np.full(10, 0.5)
@@ -176,7 +182,8 @@ def test_observer_weight_for_a_memory():
 
 
 @pytest.mark.parametrize("values, key", [
-    ({"error_range_index": 0.9}, "error_range_index"), ({"observer_weight": 0.0}, "observer_weight"),
+    ({"error_range_index": 0.9}, "error_range_index"),
+    ({"observer_weight": 0.0}, "observer_weight"),
     ({"min_closed_loop_s": -1.0}, "min_closed_loop_s"), ({"lambda_min": 1.0}, "lambda_min"),
     ({"min_estimates": 0}, "min_estimates"), ({"closed_loop_observer": "psychic"},
                                               "closed_loop_observer"),

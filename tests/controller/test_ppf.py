@@ -6,6 +6,16 @@ import math
 
 import numpy as np
 import pytest
+from seed001_loop import (
+    SAMPLE_TIME_S,
+    W40,
+    W56,
+    check_kernel_is_its_linear_model,
+    naive_law,
+    stage,
+    steady_amplitude,
+    swap_jump,
+)
 
 from nanopos_controller import kernels, ppf
 from nanopos_controller.retune import EstimateBounds, RigContext, decide
@@ -13,8 +23,6 @@ from nanopos_controller.stability import check_plant_loop
 from nanopos_plant.daq import DaqChain
 from nanopos_plant.reference import Triangle
 from nanopos_rig.sample_loop import SampleLoop
-from seed001_loop import (SAMPLE_TIME_S, W40, W56, check_kernel_is_its_linear_model, naive_law,
-                          stage, steady_amplitude, swap_jump)
 
 DESIGN = ppf.SEED001_DESIGN
 RIG = RigContext(sample_time_s=SAMPLE_TIME_S)

@@ -3,7 +3,6 @@ import math
 import pathlib
 import sys
 
-import numpy as np
 import pytest
 
 SCRIPTS = pathlib.Path(__file__).resolve().parents[2] / "scripts"

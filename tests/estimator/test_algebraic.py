@@ -13,9 +13,15 @@ import math
 import numpy as np
 import pytest
 
-from nanopos_estimator.algebraic import (MAX_WINDOW_SAMPLES, VARIANTS, AlgebraicEstimator,
-                                         _window_moments, convergence_trace,
-                                         estimate_parameters, make_settings)
+from nanopos_estimator.algebraic import (
+    MAX_WINDOW_SAMPLES,
+    VARIANTS,
+    AlgebraicEstimator,
+    _window_moments,
+    convergence_trace,
+    estimate_parameters,
+    make_settings,
+)
 from nanopos_plant.daq import Converter, DaqChain
 from nanopos_plant.modal import ModalPlant, payload_scaled
 from nanopos_plant.payload import SetModeEvent

@@ -16,9 +16,17 @@ import pytest
 
 from nanopos_estimator import estimator_settings
 from nanopos_estimator.blocks import BlockEstimator
-from nanopos_estimator.rls import (TRACKER_METHODS, DeltaRlsTracker, FfRlsTracker,
-                                   RlsTracker, VffRlsTracker, arx_to_modal, delta_to_modal,
-                                   make_settings, track_resonance)
+from nanopos_estimator.rls import (
+    TRACKER_METHODS,
+    DeltaRlsTracker,
+    FfRlsTracker,
+    RlsTracker,
+    VffRlsTracker,
+    arx_to_modal,
+    delta_to_modal,
+    make_settings,
+    track_resonance,
+)
 from nanopos_plant.daq import Converter, DaqChain
 from nanopos_plant.modal import ModalPlant
 from nanopos_plant.payload import SetModeEvent

@@ -28,13 +28,21 @@ from rclpy.serialization import deserialize_message, serialize_message
 from std_srvs.srv import Trigger
 
 from nanopos_bringup.bag import BagReader
-from nanopos_bringup.bridge import (SimClock, from_protocol_value, layout_paths, log_time_ns,
-                                    path_topic, serves_service, serves_topic,
-                                    split_parameter_name, to_protocol_value)
+from nanopos_bringup.bridge import (
+    SimClock,
+    from_protocol_value,
+    layout_paths,
+    log_time_ns,
+    path_topic,
+    serves_service,
+    serves_topic,
+    split_parameter_name,
+    to_protocol_value,
+)
 from nanopos_bringup.launch import launch
+from nanopos_bringup.messages import message_class, to_plain
 from nanopos_bringup.msgdefs import full_definition
 from nanopos_bringup.scenario import load_scenario
-from nanopos_bringup.messages import message_class, to_plain
 from nanopos_interfaces.msg import ControllerTuning, ParameterEstimate, SensorBlock
 
 websockets_sync = pytest.importorskip("websockets.sync.client")

@@ -7,10 +7,10 @@ import os
 import numpy as np
 import pytest
 
-from nanopos_common.stamps import seconds
 from nanopos_bringup.bag import BagReader
 from nanopos_bringup.launch import launch
 from nanopos_bringup.scenario import load_scenario
+from nanopos_common.stamps import seconds
 
 pytestmark = [pytest.mark.graph, pytest.mark.timeout(180)]
 

@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 from nanopos_bringup.bag import BagReader
-from nanopos_bringup.launch import STOP_GRACE_S    # SIGINT to every node exited
+from nanopos_bringup.launch import STOP_GRACE_S  # SIGINT to every node exited
 
 pytestmark = [pytest.mark.graph, pytest.mark.timeout(240)]
 

@@ -1,6 +1,5 @@
 """Realtime pacing under CPU load: deadline misses are counted, published in diagnostics at
 WARN level and reported at the end, never silent."""
-import subprocess
 import sys
 
 import pytest

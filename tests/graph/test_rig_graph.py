@@ -3,7 +3,6 @@ parameters at start-up and at run time, and the topic tools against a live graph
 import json
 import pathlib
 import subprocess
-import sys
 import time
 
 import pytest
@@ -88,7 +87,8 @@ client = node.create_client(SetParameters, "/x/rig/set_parameters")
 assert client.wait_for_service(timeout_sec=20)
 name, value = sys.argv[1], sys.argv[2]
 value = float(value) if name.endswith("_s") else value
-future = client.call_async(SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()]))
+request = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
+future = client.call_async(request)
 rclpy.spin_until_future_complete(node, future, timeout_sec=20)
 result = future.result().results[0]
 print(result.successful, result.reason)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from nanopos_plant.modal import ModalPlant, Mode, payload_scaled
-from nanopos_plant.payload import PayloadEvent, SetModeEvent, make_event, resolve_events
+from nanopos_plant.payload import SetModeEvent, make_event, resolve_events
 from nanopos_plant.presets import load_plant, plant_from_spec
 
 TWO_PI = 2 * math.pi

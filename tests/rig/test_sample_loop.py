@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 
+from nanopos_common.modes import CLOSED_LOOP, OPEN_LOOP_IDENTIFICATION
 from nanopos_plant.daq import Converter, DaqChain
 from nanopos_plant.payload import make_event, resolve_events
 from nanopos_plant.presets import load_plant
 from nanopos_plant.reference import Constant, Sine, Step, make_reference
-from nanopos_common.modes import CLOSED_LOOP, OPEN_LOOP_IDENTIFICATION
 from nanopos_rig.sample_loop import SampleLoop
 
 FS_HZ = 30000.0

@@ -42,23 +42,31 @@ from foxglove.websocket import Capability, ServerListener
 from rcl_interfaces.msg import ParameterEvent
 from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters, SetParameters
 from rclpy.node import Node
-from rclpy.task import Future
 from rclpy.parameter import Parameter as RosParameter
 from rclpy.parameter import parameter_value_to_python
 from rclpy.qos import DurabilityPolicy, qos_profile_parameter_events
 from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.task import Future
 
 from nanopos_common.entry import SPIN_TIMEOUT_S, make_executor, run_node, stop_requested
-
 from nanopos_common.matching import node_fqn, serve_endpoints_matched
 from nanopos_common.params import declare_schema
 from nanopos_common.qos import qos_for_topic
 
 from .bag import header_stamp_ns
-from .bridge import (BRIDGE_PARAMETERS, SimClock, from_protocol_value,
-                     log_time_ns, parameter_name, serves_service, serves_topic,
-                     service_definitions, split_parameter_name, to_protocol_value,
-                     validate_bridge)
+from .bridge import (
+    BRIDGE_PARAMETERS,
+    SimClock,
+    from_protocol_value,
+    log_time_ns,
+    parameter_name,
+    serves_service,
+    serves_topic,
+    service_definitions,
+    split_parameter_name,
+    to_protocol_value,
+    validate_bridge,
+)
 from .messages import message_class
 from .msgdefs import full_definition, starts_with_stamp
 
@@ -436,7 +444,7 @@ class Bridge(Node):
         (self.parameters_fetched.clear if pending else self.parameters_fetched.set)()
 
     def _fetch_parameters(self, fqn: str, node: _NodeParameters):
-        """list -> describe + get, all asynchronous (the node's thread never waits)."""
+        """List -> describe + get, all asynchronous (the node's thread never waits)."""
         lister = self.create_client(ListParameters, f"{fqn}/list_parameters")
         if not lister.service_is_ready():
             self.destroy_client(lister)

@@ -63,7 +63,7 @@ class NodeSpec:
         self.namespace = self.namespace or "/"
 
     def node_options(self) -> dict:
-        """rclpy ``Node`` keyword arguments: node-local ROS arguments, none of the process's."""
+        """Rclpy ``Node`` keyword arguments: node-local ROS arguments, none of the process's."""
         return {"cli_args": ["--ros-args", "-r", f"__ns:={self.namespace}",
                              "-r", f"__node:={self.name}", "--params-file", self.params_file],
                 "use_global_arguments": False}

@@ -2,9 +2,10 @@
 
 By default (the scenario's ``compose`` key: true, but false in realtime pacing) each axis's
 nodes run in one process, a ``container`` (``nanopos_bringup.container``), as composable
-nodes in a ROS 2 component container; with one axis the recorder joins its container, with more it stays a
-process of its own (it must outlive every axis's container). ``compose=False`` (``nanopos
-launch --processes``) runs every node as its own process, for isolation.
+nodes in a ROS 2 component container; with one axis the recorder joins its container, with
+more it stays a process of its own (it must outlive every axis's container).
+``compose=False`` (``nanopos launch --processes``) runs every node as its own process, for
+isolation.
 
 ``launch(scenario)`` writes each node's parameters to a ROS parameters file, starts the
 recorder and the peers, then the rigs (which wait until their peers and named readers have
@@ -28,6 +29,7 @@ import time
 from typing import Mapping, Sequence, TextIO
 
 import yaml
+
 from nanopos_common.paths import config_dir
 
 from .container import container_command
@@ -52,7 +54,8 @@ def _params_file(node: NodeLaunch, folder: pathlib.Path) -> pathlib.Path:
         schema_types[item.name] = type(default)
     values = {}
     for key, value in node.parameters.items():
-        if schema_types.get(key) is float and isinstance(value, int) and not isinstance(value, bool):
+        if (schema_types.get(key) is float and isinstance(value, int)
+                and not isinstance(value, bool)):
             value = float(value)
         if isinstance(value, list) and schema_types.get(key) is float:
             value = [float(v) for v in value]

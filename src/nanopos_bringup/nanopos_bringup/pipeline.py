@@ -10,10 +10,9 @@ numbers; scripts use it for sweeps over seeds and plants.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
-
-import math
 
 from nanopos_controller.controller_settings import controller_settings
 from nanopos_controller.poedm import Poedm

@@ -22,9 +22,8 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 
-from nanopos_interfaces.msg import SensorBlock
-
 from nanopos_common.qos import DEFAULT, qos_for_topic
+from nanopos_interfaces.msg import SensorBlock
 
 from .bag import BagReader, resolve_recording
 from .messages import message_class

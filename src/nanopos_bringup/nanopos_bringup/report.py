@@ -29,10 +29,10 @@ import numpy as np
 import yaml
 from scipy import signal
 
+from nanopos_common.paths import config_dir
 from nanopos_common.stamps import seconds
 from nanopos_controller.metrics import iae, ise, itae, max_abs, rms
 from nanopos_plant.modal import ModalPlant
-from nanopos_common.paths import config_dir
 
 from . import plots
 from .bag import BagReader, mcap_path, resolve_recording

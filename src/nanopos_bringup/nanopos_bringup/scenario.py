@@ -41,14 +41,14 @@ from typing import Any, Callable, Mapping
 import yaml
 
 from nanopos_common.checks import ParameterError
+from nanopos_common.paths import config_dir
 from nanopos_controller.controller_settings import CONTROLLER_PARAMETERS, controller_settings
 from nanopos_controller.kernels import get_law
-from nanopos_controller.supervisor_settings import SUPERVISOR_PARAMETERS, supervisor_settings
-from nanopos_controller.retune import RigContext, tuning_rule
 from nanopos_controller.poedm import check_identification_threshold
+from nanopos_controller.retune import RigContext, tuning_rule
+from nanopos_controller.supervisor_settings import SUPERVISOR_PARAMETERS, supervisor_settings
 from nanopos_estimator.estimator_settings import ESTIMATOR_PARAMETERS, estimator_settings
 from nanopos_estimator.rls import make_settings as vff_settings
-from nanopos_common.paths import config_dir
 from nanopos_plant.presets import load_plant
 from nanopos_rig.rig_settings import PACING_MODES, RIG_PARAMETERS, RigSettings, rig_settings
 

@@ -111,8 +111,7 @@ def topic_info(topic: str, verbose: bool = False, out=sys.stdout) -> int:
 
 def echo(topic: str, *, once: bool = False, field: str | None = None, no_arr: bool = False,
          as_csv: bool = False, count: int = 0, wait_s: float = 5.0, out=sys.stdout) -> int:
-    from .messages import (flatten, message_class, select_field, summarise_arrays, to_plain,
-                           to_yaml)
+    from .messages import flatten, message_class, select_field, summarise_arrays, to_plain, to_yaml
 
     node = tool_node("nanopos_topic_echo")
     received = 0

@@ -7,10 +7,10 @@ import sys
 from typing import Callable
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental.events_executor import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
-from rclpy._rclpy_pybind11 import RCLError
 
 __all__ = ["run_node", "spin_with_timeout", "make_executor", "stop_requested", "StartupError",
            "skip_final_collection"]

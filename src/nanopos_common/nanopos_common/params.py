@@ -18,10 +18,17 @@ from __future__ import annotations
 
 from typing import Any, Callable, Mapping, Sequence
 
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
-from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
-                              ParameterUninitializedException)
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.exceptions import (
+    InvalidParameterTypeException,
+    InvalidParameterValueException,
+    ParameterUninitializedException,
+)
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -90,7 +97,7 @@ def declare_schema(node: Node, schema: Sequence[SchemaParameter],
 
 
 def _declare_error(node: Node, item: SchemaParameter, validate, err: Exception) -> ValueError:
-    """rclpy refused the start-up value of ``item`` (a parameters file or ``-p``): the
+    """Rclpy refused the start-up value of ``item`` (a parameters file or ``-p``): the
     validator's reason for that value, so that it reads as every other refusal."""
     # rclpy keeps the start-up values it was given in this mapping; it has no public getter
     override = getattr(node, "_parameter_overrides", {}).get(item.name)

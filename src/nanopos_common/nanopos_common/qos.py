@@ -1,5 +1,5 @@
 """QoS profiles of the nanopos graph (DESIGN.md, Graph): one place, shared by every node."""
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 __all__ = ["BLOCKS", "LATCHED", "EVENTS", "DEFAULT", "TOPIC_QOS", "qos_for_topic"]
 

@@ -86,6 +86,7 @@ import numbers
 import numpy as np
 
 from nanopos_common.jit import jit
+
 from .pi2 import Pi2Loop
 
 __all__ = ["PARAM_NAMES", "STATE_NAMES", "STATE_SIZE", "default_params", "params_from_loop",

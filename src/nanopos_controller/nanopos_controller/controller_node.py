@@ -13,17 +13,17 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
-from nanopos_common.stamps import seconds
 from nanopos_common.acks import wait_for_acks
 from nanopos_common.diagnostics import diagnostic_array
 from nanopos_common.entry import run_node
 from nanopos_common.matching import serve_endpoints_matched
 from nanopos_common.params import declare_schema, parameter_values
 from nanopos_common.qos import DEFAULT, EVENTS, LATCHED
+from nanopos_common.stamps import seconds
 from nanopos_interfaces.msg import ControllerTuning, ParameterEstimate
 
-from .controller_settings import CONTROLLER_PARAMETERS, controller_settings
 from . import stability
+from .controller_settings import CONTROLLER_PARAMETERS, controller_settings
 from .retune import Decision, decide
 
 __all__ = ["Controller", "main"]

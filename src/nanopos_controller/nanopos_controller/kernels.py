@@ -13,10 +13,9 @@ from typing import Callable
 
 import numpy as np
 
-from . import irc, open_loop
-from . import conditional_pi2
-from . import notch, ppf
 from nanopos_common.jit import jit
+
+from . import conditional_pi2, irc, notch, open_loop, ppf
 
 __all__ = ["ControlLaw", "LAWS", "get_law", "control_step"]
 

@@ -43,6 +43,7 @@ import math
 import numpy as np
 
 from nanopos_common.jit import jit
+
 from .notch import _check_filter, _finite
 
 __all__ = ["PARAM_NAMES", "STATE_NAMES", "STATE_SIZE", "PpfDesign", "SEED001_DESIGN",

@@ -84,7 +84,8 @@ class EstimateBounds:
             return (f"estimate refused: f1 = {f_hz:.1f} Hz outside "
                     f"[{self.min_frequency_hz:g}, {self.max_frequency_hz:g}] Hz")
         if not self.min_zeta <= zeta <= self.max_zeta:
-            return f"estimate refused: zeta = {zeta:.4g} outside [{self.min_zeta:g}, {self.max_zeta:g}]"
+            return (f"estimate refused: zeta = {zeta:.4g} outside "
+                    f"[{self.min_zeta:g}, {self.max_zeta:g}]")
         if not self.min_sigma <= sigma <= self.max_sigma:
             return (f"estimate refused: sigma = {sigma:.4g} outside "
                     f"[{self.min_sigma:g}, {self.max_sigma:g}]")
@@ -126,7 +127,7 @@ def _integral_gain_margin(loop: pi2.Pi2Loop) -> float:
         if abscissa(k_i) >= 0.0:
             if previous == 0.0:
                 return 0.0
-            import scipy.optimize   # here: the launcher validates scenarios without it
+            import scipy.optimize  # here: the launcher validates scenarios without it
 
             return scipy.optimize.brentq(abscissa, previous, k_i, xtol=1e-12, rtol=1e-12)
         previous = k_i

@@ -47,12 +47,12 @@ from typing import Callable
 
 import numpy as np
 
+from nanopos_common.jit import jit
+from nanopos_plant.chain import discretise_chain
 from nanopos_plant.daq import DaqChain
 from nanopos_plant.modal import ModalPlant
-from nanopos_plant.chain import discretise_chain
 
 from . import conditional_pi2, irc, notch, ppf
-from nanopos_common.jit import jit
 from .kernels import get_law
 
 __all__ = ["ControllerModel", "CONTROLLER_MODELS", "DEFAULT_MIN_MODULUS_MARGIN",

@@ -41,7 +41,6 @@ class DiscreteChain:
 
 def _continuous_chain(plant: ModalPlant, daq: DaqChain):
     """Continuous ``(A, B, C, D)`` with inputs ``[u_dac, noise]``; state ``[W_rc, G, W_aa]``."""
-    blocks_a, b_list = [], []
     a_g, b_g, c_g = plant.state_space()
     n_rc = 2 if daq.reconstruction_cutoff_hz > 0 else 0
     n_aa = 2 if daq.anti_aliasing_cutoff_hz > 0 else 0

@@ -42,7 +42,8 @@ class Converter:
     max_v: float = 10.0
 
     def __post_init__(self):
-        if isinstance(self.bits, bool) or not isinstance(self.bits, int) or not 0 <= self.bits <= 32:
+        if (isinstance(self.bits, bool) or not isinstance(self.bits, int)
+                or not 0 <= self.bits <= 32):
             raise ValueError(f"bits must be an integer in 0..32, got {self.bits!r}")
         lo, hi = _finite("min_v", self.min_v), _finite("max_v", self.max_v)
         if not lo < hi:
@@ -95,7 +96,8 @@ class DaqChain:
         if not self.amplifier_limit_v > 0.0:
             raise ValueError(f"amplifier_limit_v must be > 0, got {self.amplifier_limit_v!r}")
         if _finite("sensor_gain_v_per_unit", self.sensor_gain_v_per_unit) <= 0.0:
-            raise ValueError(f"sensor_gain_v_per_unit must be > 0, got {self.sensor_gain_v_per_unit}")
+            raise ValueError(
+                f"sensor_gain_v_per_unit must be > 0, got {self.sensor_gain_v_per_unit}")
         if _finite("sensor_noise_std_v", self.sensor_noise_std_v) < 0.0:
             raise ValueError(f"sensor_noise_std_v must be >= 0, got {self.sensor_noise_std_v}")
         for name in ("reconstruction_cutoff_hz", "anti_aliasing_cutoff_hz"):

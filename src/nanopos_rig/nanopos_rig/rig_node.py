@@ -36,14 +36,19 @@ from rosgraph_msgs.msg import Clock
 from nanopos_common.acks import wait_for_acks
 from nanopos_common.diagnostics import diagnostic_array
 from nanopos_common.entry import StartupError, make_executor, run_node, stop_requested
-from nanopos_common.matching import (SERVICE, node_fqn, publishers_unmatched,
-                                     subscriptions_unmatched)
+from nanopos_common.matching import SERVICE, node_fqn, publishers_unmatched, subscriptions_unmatched
 from nanopos_common.params import declare_schema
 from nanopos_common.qos import BLOCKS, DEFAULT, EVENTS, LATCHED
 from nanopos_common.stamps import stamp
 from nanopos_controller.kernels import get_law
-from nanopos_interfaces.msg import (BlockScalars, ControllerTuning, ModalParameters,
-                                    ParameterEstimate, SensorBlock, SupervisorMode)
+from nanopos_interfaces.msg import (
+    BlockScalars,
+    ControllerTuning,
+    ModalParameters,
+    ParameterEstimate,
+    SensorBlock,
+    SupervisorMode,
+)
 from nanopos_interfaces.srv import EndpointsMatched
 
 from .lockstep import LockstepBarrier, Pacer

@@ -171,7 +171,8 @@ class SampleLoop:
         """Switch between closed loop and open-loop identification at the next block boundary;
         ``identification_std_v`` is the noise r2 added in identification."""
         if mode not in (CLOSED_LOOP, OPEN_LOOP_IDENTIFICATION):
-            raise ValueError(f"mode must be {CLOSED_LOOP} or {OPEN_LOOP_IDENTIFICATION}, got {mode!r}")
+            raise ValueError(
+                f"mode must be {CLOSED_LOOP} or {OPEN_LOOP_IDENTIFICATION}, got {mode!r}")
         if not math.isfinite(identification_std_v) or identification_std_v < 0:
             raise ValueError(f"identification_std_v must be >= 0, got {identification_std_v!r}")
         self._pending_mode = (mode, float(identification_std_v))
