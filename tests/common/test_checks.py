@@ -2,9 +2,18 @@
 each refused in one line naming the key and the value."""
 import math
 
+import numpy as np
 import pytest
 
-from nanopos_common.checks import ParameterError, check_values, constraint_text, inclusive_bounds
+from nanopos_common.checks import (
+    ParameterError,
+    check_values,
+    constraint_text,
+    finite,
+    inclusive_bounds,
+    positive,
+    refuse_unknown_keys,
+)
 from nanopos_common.schema import Parameter
 
 SCHEMA = (
@@ -85,3 +94,31 @@ def test_exclusive_bounds_have_the_closest_inclusive_range():
 def test_inconsistent_declarations_are_refused(kwargs):
     with pytest.raises((TypeError, ValueError)):
         Parameter("p", description="", **kwargs)
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), "1", None, True])
+def test_finite_refuses_what_is_not_a_finite_number(value):
+    with pytest.raises(ValueError, match=r"^gain must be a finite number, got "):
+        finite("gain", value)
+
+
+@pytest.mark.parametrize("value, allow_zero, sign", [(0.0, False, ">"), (-1.0, True, ">="),
+                                                     (float("nan"), False, ">")])
+def test_positive_names_the_argument_and_the_bound(value, allow_zero, sign):
+    with pytest.raises(ValueError, match=rf"^sample_time_s must be a finite number {sign} 0, "):
+        positive("sample_time_s", value, allow_zero=allow_zero)
+
+
+def test_number_checks_give_floats_of_any_real_number():
+    assert finite("x", np.int64(3)) == 3.0 and type(finite("x", np.int64(3))) is float
+    assert positive("x", np.float32(0.5)) == 0.5
+    assert positive("x", 0, allow_zero=True) == 0.0
+
+
+def test_unknown_keys_are_named_with_the_known_ones():
+    refuse_unknown_keys("events", {"time_s": 1}, ("kind", "time_s"))
+    with pytest.raises(ValueError) as err:
+        refuse_unknown_keys("events", {"time_s": 1, "speed": 2, "colour": 3}, ("kind", "time_s"),
+                            what=" for a payload event")
+    assert str(err.value) == ("events.colour: unknown key for a payload event "
+                              "(known: kind, time_s)")

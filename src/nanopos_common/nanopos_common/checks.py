@@ -23,7 +23,7 @@ from typing import Any, Mapping, NoReturn, Sequence
 from .schema import Parameter
 
 __all__ = ["ParameterError", "check_values", "check_value", "fail", "constraint_text",
-           "bound_text", "inclusive_bounds", "finite", "positive"]
+           "bound_text", "inclusive_bounds", "finite", "positive", "refuse_unknown_keys"]
 
 _NO_VALUE = object()
 
@@ -78,6 +78,15 @@ def positive(name: str, value, *, allow_zero: bool = False) -> float:
         raise ValueError(f"{name} must be a finite number {'>=' if allow_zero else '>'} 0, "
                          f"got {value!r}")
     return float(value)
+
+
+def refuse_unknown_keys(where: str, given, known, *, what: str = "") -> None:
+    """A ``ValueError`` naming the first key of ``given`` not in ``known``, as the user wrote
+    it: ``events.speed: unknown key for a payload event (known: kind, time_s)``."""
+    unknown = sorted(set(given) - set(known))
+    if unknown:
+        raise ValueError(f"{where}.{unknown[0]}: unknown key{what} "
+                         f"(known: {', '.join(sorted(known))})")
 
 
 def fail(owner: str, keys: str | Sequence[str], value: Any, reason: str, *,

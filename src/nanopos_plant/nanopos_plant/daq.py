@@ -20,13 +20,9 @@ import math
 
 import numpy as np
 
+from nanopos_common.checks import finite
+
 __all__ = ["Converter", "DaqChain", "butterworth2_state_space"]
-
-
-def _finite(name: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
-    return float(value)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,7 +41,7 @@ class Converter:
         if (isinstance(self.bits, bool) or not isinstance(self.bits, int)
                 or not 0 <= self.bits <= 32):
             raise ValueError(f"bits must be an integer in 0..32, got {self.bits!r}")
-        lo, hi = _finite("min_v", self.min_v), _finite("max_v", self.max_v)
+        lo, hi = finite("min_v", self.min_v), finite("max_v", self.max_v)
         if not lo < hi:
             raise ValueError(f"range must have min_v < max_v, got [{lo}, {hi}]")
 
@@ -90,18 +86,18 @@ class DaqChain:
     anti_aliasing_cutoff_hz: float = 0.0
 
     def __post_init__(self):
-        gain = _finite("amplifier_gain", self.amplifier_gain)
+        gain = finite("amplifier_gain", self.amplifier_gain)
         if gain <= 0.0:
             raise ValueError(f"amplifier_gain must be > 0, got {gain}")
         if not self.amplifier_limit_v > 0.0:
             raise ValueError(f"amplifier_limit_v must be > 0, got {self.amplifier_limit_v!r}")
-        if _finite("sensor_gain_v_per_unit", self.sensor_gain_v_per_unit) <= 0.0:
+        if finite("sensor_gain_v_per_unit", self.sensor_gain_v_per_unit) <= 0.0:
             raise ValueError(
                 f"sensor_gain_v_per_unit must be > 0, got {self.sensor_gain_v_per_unit}")
-        if _finite("sensor_noise_std_v", self.sensor_noise_std_v) < 0.0:
+        if finite("sensor_noise_std_v", self.sensor_noise_std_v) < 0.0:
             raise ValueError(f"sensor_noise_std_v must be >= 0, got {self.sensor_noise_std_v}")
         for name in ("reconstruction_cutoff_hz", "anti_aliasing_cutoff_hz"):
-            if _finite(name, getattr(self, name)) < 0.0:
+            if finite(name, getattr(self, name)) < 0.0:
                 raise ValueError(f"{name} must be >= 0 (0 = no filter), got {getattr(self, name)}")
 
     @property

@@ -12,6 +12,8 @@ import math
 
 import numpy as np
 
+from nanopos_common.checks import finite
+
 __all__ = ["Mode", "ModalPlant", "payload_scaled"]
 
 
@@ -25,9 +27,7 @@ class Mode:
 
     def __post_init__(self):
         for name in ("omega_n_rad_s", "zeta", "sigma"):
-            value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ValueError(f"mode {name} must be a finite number, got {value!r}")
+            finite(f"mode {name}", getattr(self, name))
         if self.omega_n_rad_s <= 0.0:
             raise ValueError(f"mode omega_n_rad_s must be > 0, got {self.omega_n_rad_s!r}")
         if not 0.0 < self.zeta < 1.0:

@@ -10,15 +10,19 @@ import dataclasses
 import math
 from typing import Mapping
 
+from nanopos_common.checks import finite, refuse_unknown_keys
+
 from .modal import ModalPlant, Mode, payload_scaled
 
 __all__ = ["PayloadEvent", "SetModeEvent", "make_event", "resolve_events"]
 
 
+_PAYLOAD_KEYS = ("kind", "time_s", "modes", "added_mass_ratio", "first_mode_frequency_hz")
+_SET_MODE_KEYS = ("kind", "time_s", "mode", "omega_n_rad_s", "zeta", "sigma")
+
+
 def _number(key, value):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"events.{key} must be a finite number, got {value!r}")
-    return float(value)
+    return finite(f"events.{key}", value)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -98,8 +102,7 @@ def make_event(spec: Mapping):
                 raise ValueError(f"events.first_mode_frequency_hz must be > 0, got {target_hz}")
         else:
             raise ValueError("events: a payload needs added_mass_ratio or first_mode_frequency_hz")
-        if fields:
-            raise ValueError(f"events.{sorted(fields)[0]}: unknown key for a payload event")
+        refuse_unknown_keys("events", fields, _PAYLOAD_KEYS, what=" for a payload event")
         if ratio is None:
             return _PendingPayload(time_s, target_hz, tuple(modes))
         return PayloadEvent(time_s, ratio, tuple(modes))
@@ -109,8 +112,7 @@ def make_event(spec: Mapping):
             raise ValueError(f"events.mode must be a mode number >= 1, got {mode!r}")
         values = {k: _number(k, fields.pop(k)) for k in ("omega_n_rad_s", "zeta", "sigma")
                   if k in fields}
-        if fields:
-            raise ValueError(f"events.{sorted(fields)[0]}: unknown key for a set_mode event")
+        refuse_unknown_keys("events", fields, _SET_MODE_KEYS, what=" for a set_mode event")
         return SetModeEvent(time_s, mode, **values)
     raise ValueError(f"events.kind must be payload or set_mode, got {kind!r}")
 

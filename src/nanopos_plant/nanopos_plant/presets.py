@@ -7,6 +7,7 @@ from typing import Mapping
 
 import yaml
 
+from nanopos_common.checks import positive, refuse_unknown_keys
 from nanopos_common.paths import config_dir
 
 from .modal import ModalPlant, Mode
@@ -26,17 +27,13 @@ def plant_from_spec(modes) -> ModalPlant:
     for i, spec in enumerate(modes, start=1):
         if not isinstance(spec, Mapping):
             raise ValueError(f"modes[{i}] must be a mapping, got {spec!r}")
-        unknown = sorted(set(spec) - {"frequency_hz", "zeta", "sigma"})
-        if unknown:
-            raise ValueError(f"modes[{i}].{unknown[0]}: unknown key (frequency_hz, zeta, sigma)")
+        refuse_unknown_keys(f"modes[{i}]", spec, ("frequency_hz", "zeta", "sigma"))
         missing = [k for k in ("frequency_hz", "zeta", "sigma") if k not in spec]
         if missing:
             raise ValueError(f"modes[{i}].{missing[0]} is required")
-        f = spec["frequency_hz"]
-        if isinstance(f, bool) or not isinstance(f, (int, float)) or not math.isfinite(f) or f <= 0:
-            raise ValueError(f"modes[{i}].frequency_hz must be a finite number > 0, got {f!r}")
+        frequency_hz = positive(f"modes[{i}].frequency_hz", spec["frequency_hz"])
         try:
-            result.append(Mode(2 * math.pi * float(f), spec["zeta"], spec["sigma"]))
+            result.append(Mode(2 * math.pi * frequency_hz, spec["zeta"], spec["sigma"]))
         except ValueError as err:
             raise ValueError(f"modes[{i}]: {err}") from None
     return ModalPlant(tuple(result))

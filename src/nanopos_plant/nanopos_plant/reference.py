@@ -7,10 +7,11 @@ kind: the sample loop adds it (seeded, per sample) where the scenario or the sup
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Mapping, Sequence
 
 import numpy as np
+
+from nanopos_common.checks import finite, positive, refuse_unknown_keys
 
 __all__ = ["Reference", "Step", "Triangle", "Staircase", "Sine", "Chirp", "Constant", "Sum",
            "make_reference"]
@@ -23,23 +24,12 @@ class Reference:
         raise NotImplementedError
 
 
-def _positive(name, value):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-            or value <= 0:
-        raise ValueError(f"reference {name} must be a finite number > 0, got {value!r}")
-
-
-def _finite(name, value):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"reference {name} must be a finite number, got {value!r}")
-
-
 @dataclasses.dataclass(frozen=True)
 class Constant(Reference):
     value_v: float = 0.0
 
     def __post_init__(self):
-        _finite("value_v", self.value_v)
+        finite("reference value_v", self.value_v)
 
     def evaluate(self, time_s):
         return np.full(np.shape(time_s), float(self.value_v))
@@ -55,7 +45,7 @@ class Step(Reference):
 
     def __post_init__(self):
         for name in ("amplitude_v", "start_s", "offset_v"):
-            _finite(name, getattr(self, name))
+            finite(f"reference {name}", getattr(self, name))
 
     def evaluate(self, time_s):
         t = np.asarray(time_s, float)
@@ -72,9 +62,9 @@ class Triangle(Reference):
     offset_v: float = 0.0
 
     def __post_init__(self):
-        _finite("amplitude_v", self.amplitude_v)
-        _positive("frequency_hz", self.frequency_hz)
-        _finite("offset_v", self.offset_v)
+        finite("reference amplitude_v", self.amplitude_v)
+        positive("reference frequency_hz", self.frequency_hz)
+        finite("reference offset_v", self.offset_v)
 
     def evaluate(self, time_s):
         phase = (np.asarray(time_s, float) * self.frequency_hz + 0.25) % 1.0
@@ -92,11 +82,11 @@ class Staircase(Reference):
     offset_v: float = 0.0
 
     def __post_init__(self):
-        _finite("step_v", self.step_v)
-        _positive("step_duration_s", self.step_duration_s)
+        finite("reference step_v", self.step_v)
+        positive("reference step_duration_s", self.step_duration_s)
         if isinstance(self.n_steps, bool) or not isinstance(self.n_steps, int) or self.n_steps < 1:
             raise ValueError(f"reference n_steps must be an integer >= 1, got {self.n_steps!r}")
-        _finite("offset_v", self.offset_v)
+        finite("reference offset_v", self.offset_v)
 
     def evaluate(self, time_s):
         index = np.floor(np.asarray(time_s, float) / self.step_duration_s).astype(np.int64)
@@ -111,10 +101,10 @@ class Sine(Reference):
     offset_v: float = 0.0
 
     def __post_init__(self):
-        _finite("amplitude_v", self.amplitude_v)
-        _positive("frequency_hz", self.frequency_hz)
-        _finite("phase_rad", self.phase_rad)
-        _finite("offset_v", self.offset_v)
+        finite("reference amplitude_v", self.amplitude_v)
+        positive("reference frequency_hz", self.frequency_hz)
+        finite("reference phase_rad", self.phase_rad)
+        finite("reference offset_v", self.offset_v)
 
     def evaluate(self, time_s):
         t = np.asarray(time_s, float)
@@ -135,10 +125,10 @@ class Chirp(Reference):
     start_s: float = 0.0
 
     def __post_init__(self):
-        _finite("amplitude_v", self.amplitude_v)
+        finite("reference amplitude_v", self.amplitude_v)
         for name in ("start_hz", "stop_hz", "duration_s"):
-            _positive(name, getattr(self, name))
-        _finite("start_s", self.start_s)
+            positive(f"reference {name}", getattr(self, name))
+        finite("reference start_s", self.start_s)
         if self.method not in ("linear", "logarithmic"):
             raise ValueError(f"reference method must be linear or logarithmic, got {self.method!r}")
 
@@ -188,10 +178,7 @@ def make_reference(spec) -> Reference:
         raise ValueError(f"reference kind must be one of {sorted(_KINDS)}, got {kind!r}")
     cls = _KINDS[kind]
     known = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(fields) - known)
-    if unknown:
-        raise ValueError(f"reference.{unknown[0]}: unknown key for kind {kind!r} "
-                         f"(known: {', '.join(sorted(known))})")
+    refuse_unknown_keys("reference", fields, known, what=f" for kind {kind!r}")
     try:
         return cls(**fields)
     except TypeError as err:  # a required field is missing

@@ -23,6 +23,7 @@ import math
 
 import numpy as np
 
+from nanopos_common.checks import positive
 from nanopos_common.jit import jit
 from nanopos_common.modes import CLOSED_LOOP, OPEN_LOOP_IDENTIFICATION
 from nanopos_controller.kernels import ControlLaw, control_step, get_law
@@ -116,9 +117,7 @@ class SampleLoop:
     def __init__(self, plant: ModalPlant, daq: DaqChain, sample_time_s: float,
                  reference: Reference, *, events=(), seed: int = 0, scheme: str = "open_loop",
                  tuning: np.ndarray | None = None, identification_std_v: float = 0.0):
-        if not (isinstance(sample_time_s, float) and math.isfinite(sample_time_s)
-                and sample_time_s > 0):
-            raise ValueError(f"sample_time_s must be a finite float > 0, got {sample_time_s!r}")
+        sample_time_s = positive("sample_time_s", sample_time_s)
         daq.check_sample_time(sample_time_s)
         self.sample_time_s = sample_time_s
         self.daq = daq
