@@ -17,7 +17,7 @@ import scipy.linalg
 from .daq import DaqChain, butterworth2_state_space
 from .modal import ModalPlant
 
-__all__ = ["DiscreteChain", "discretise_chain"]
+__all__ = ["DiscreteChain", "DiscreteStage", "Coupling", "discretise_chain", "discretise_stage"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -39,8 +39,44 @@ class DiscreteChain:
         return out
 
 
-def _continuous_chain(plant: ModalPlant, daq: DaqChain):
-    """Continuous ``(A, B, C, D)`` with inputs ``[u_dac, noise]``; state ``[W_rc, G, W_aa]``."""
+@dataclasses.dataclass(frozen=True)
+class Coupling:
+    """Sensor ``to_axis`` sees the modes ``modes`` (numbers from 1) that actuator ``from_axis``
+    drives, at ``gain_db`` of their direct response: ``G_to,from(s) = 10**(gain_db / 20)
+    sum_{m in modes} sigma_m**2 / (s**2 + 2 zeta_m omega_m s + omega_m**2)``, with the modes of
+    the ``from_axis`` stage (axes numbered from 0)."""
+
+    from_axis: int
+    to_axis: int
+    gain_db: float
+    modes: tuple[int, ...] = (1,)
+
+    @property
+    def gain(self) -> float:
+        return 10.0 ** (self.gain_db / 20.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class DiscreteStage:
+    """``x+ = a x + b_u u + b_n n``, ``y = c x + d_n n`` for ``N`` axes (``u``, ``n``, ``y`` of
+    length ``N``) at one sample time; ``axis_states[i]`` are the states of axis ``i``."""
+
+    a: np.ndarray
+    b_u: np.ndarray
+    b_n: np.ndarray
+    c: np.ndarray
+    d_n: np.ndarray
+
+    def axis(self, index: int) -> DiscreteChain:
+        """The chain as seen from axis ``index`` alone (its input and its sensor)."""
+        return DiscreteChain(self.a, np.ascontiguousarray(self.b_u[:, index]),
+                             np.ascontiguousarray(self.b_n[:, index]),
+                             np.ascontiguousarray(self.c[index]), float(self.d_n[index]))
+
+
+def _axis_blocks(plant: ModalPlant, daq: DaqChain):
+    """One axis's continuous ``(A, B, C, D)``, inputs ``[u_dac, noise]``, state
+    ``[W_rc, G, W_aa]``, and where its modes' states and its sensor's input sit."""
     a_g, b_g, c_g = plant.state_space()
     n_rc = 2 if daq.reconstruction_cutoff_hz > 0 else 0
     n_aa = 2 if daq.anti_aliasing_cutoff_hz > 0 else 0
@@ -67,21 +103,73 @@ def _continuous_chain(plant: ModalPlant, daq: DaqChain):
         a[aa, g] = b_aa @ sensor
         b[aa, 1:2] = b_aa
         c[:, aa] = c_aa
+        sensed = (aa, b_aa)      # a sensor's input enters here, through B_aa
     else:
         c[:, g] = sensor
         d[0, 1] = 1.0
+        sensed = None            # it is the output itself
+    return a, b, c, d, g, sensed
+
+
+def _continuous_stage(plants, daqs, couplings):
+    blocks = [_axis_blocks(p, q) for p, q in zip(plants, daqs)]
+    sizes = [blk[0].shape[0] for blk in blocks]
+    offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+    n, n_axes = int(offsets[-1]), len(blocks)
+    a = np.zeros((n, n))
+    b = np.zeros((n, 2 * n_axes))
+    c = np.zeros((n_axes, n))
+    d = np.zeros((n_axes, 2 * n_axes))
+    for i, (a_i, b_i, c_i, d_i, _, _) in enumerate(blocks):
+        s = slice(offsets[i], offsets[i + 1])
+        a[s, s] = a_i
+        b[s, i], b[s, n_axes + i] = b_i[:, 0], b_i[:, 1]
+        c[i, s] = c_i[0]
+        d[i, n_axes + i] = d_i[0, 1]
+    for coupling in couplings:
+        source, target = coupling.from_axis, coupling.to_axis
+        if not (0 <= source < n_axes and 0 <= target < n_axes and source != target):
+            raise ValueError(f"coupling from axis {source} to axis {target}: needs two "
+                             f"different axes of 0..{n_axes - 1}")
+        plant = plants[source]
+        picked = np.zeros(2 * plant.n_modes)
+        for mode in coupling.modes:
+            if not 1 <= mode <= plant.n_modes:
+                raise ValueError(f"coupling from axis {source}: mode {mode} out of range "
+                                 f"1..{plant.n_modes}")
+            picked[2 * (mode - 1)] = 1.0
+        g = blocks[source][4]
+        columns = slice(offsets[source] + g.start, offsets[source] + g.stop)
+        row = coupling.gain * daqs[target].sensor_gain_v_per_unit * picked
+        sensed = blocks[target][5]
+        if sensed is None:
+            c[target, columns] += row
+        else:
+            aa, b_aa = sensed
+            rows = slice(offsets[target] + aa.start, offsets[target] + aa.stop)
+            a[rows, columns] += b_aa @ row[None, :]
     return a, b, c, d
 
 
-def discretise_chain(plant: ModalPlant, daq: DaqChain, sample_time_s: float) -> DiscreteChain:
-    """Exact zero-order-hold discretisation (matrix exponential of the augmented system)."""
-    a, b, c, d = _continuous_chain(plant, daq)
+def discretise_stage(plants, daqs, sample_time_s: float, couplings=()) -> DiscreteStage:
+    """Exact zero-order-hold discretisation of ``N`` axes (``plants[i]`` driven through
+    ``daqs[i]``) with their cross-couplings: the matrix exponential of the augmented system."""
+    if len(plants) != len(daqs) or not plants:
+        raise ValueError("a stage needs one DAQ chain per axis, and at least one axis")
+    a, b, c, d = _continuous_stage(list(plants), list(daqs), tuple(couplings))
     n, m = a.shape[0], b.shape[1]
     augmented = np.zeros((n + m, n + m))
     augmented[:n, :n] = a
     augmented[:n, n:] = b
     phi = scipy.linalg.expm(augmented * sample_time_s)
+    n_axes = len(plants)
     a_d, b_d = phi[:n, :n], phi[:n, n:]
-    return DiscreteChain(np.ascontiguousarray(a_d), np.ascontiguousarray(b_d[:, 0]),
-                         np.ascontiguousarray(b_d[:, 1]), np.ascontiguousarray(c[0]),
-                         float(d[0, 1]))
+    return DiscreteStage(np.ascontiguousarray(a_d), np.ascontiguousarray(b_d[:, :n_axes]),
+                         np.ascontiguousarray(b_d[:, n_axes:]), np.ascontiguousarray(c),
+                         np.ascontiguousarray(d[:, n_axes:].diagonal()))
+
+
+def discretise_chain(plant: ModalPlant, daq: DaqChain, sample_time_s: float) -> DiscreteChain:
+    """Exact zero-order-hold discretisation of one axis (matrix exponential of the augmented
+    system)."""
+    return discretise_stage([plant], [daq], sample_time_s).axis(0)
