@@ -74,3 +74,11 @@ def test_bad_couplings_are_refused(coupling, message):
     x, daq = load_plant("seed000_x"), DaqChain()
     with pytest.raises(ValueError, match=message):
         discretise_stage([x, x], [daq, daq], SAMPLE_TIME_S, [coupling])
+
+
+def test_the_true_position_is_what_the_sensor_sees_before_its_gain():
+    x, y = load_plant("seed000_x"), load_plant("seed000_y")
+    daqs = [DaqChain(sensor_gain_v_per_unit=2.0), DaqChain(sensor_gain_v_per_unit=0.5)]
+    stage = discretise_stage([x, y], daqs, SAMPLE_TIME_S, [Coupling(0, 1, -25.0, (1, 3))])
+    assert np.allclose(stage.c, np.diag([2.0, 0.5]) @ stage.position)
+    assert np.count_nonzero(stage.position[1, :2 * x.n_modes]) == 2    # modes 1 and 3 of x

@@ -59,13 +59,15 @@ class Coupling:
 @dataclasses.dataclass(frozen=True)
 class DiscreteStage:
     """``x+ = a x + b_u u + b_n n``, ``y = c x + d_n n`` for ``N`` axes (``u``, ``n``, ``y`` of
-    length ``N``) at one sample time; ``axis_states[i]`` are the states of axis ``i``."""
+    length ``N``) at one sample time; ``position x`` is each axis's true displacement (before
+    the sensor's gain, noise and filter), with the motion the couplings add."""
 
     a: np.ndarray
     b_u: np.ndarray
     b_n: np.ndarray
     c: np.ndarray
     d_n: np.ndarray
+    position: np.ndarray
 
     def axis(self, index: int) -> DiscreteChain:
         """The chain as seen from axis ``index`` alone (its input and its sensor)."""
@@ -120,12 +122,14 @@ def _continuous_stage(plants, daqs, couplings):
     b = np.zeros((n, 2 * n_axes))
     c = np.zeros((n_axes, n))
     d = np.zeros((n_axes, 2 * n_axes))
-    for i, (a_i, b_i, c_i, d_i, _, _) in enumerate(blocks):
+    position = np.zeros((n_axes, n))
+    for i, (a_i, b_i, c_i, d_i, g, _) in enumerate(blocks):
         s = slice(offsets[i], offsets[i + 1])
         a[s, s] = a_i
         b[s, i], b[s, n_axes + i] = b_i[:, 0], b_i[:, 1]
         c[i, s] = c_i[0]
         d[i, n_axes + i] = d_i[0, 1]
+        position[i, offsets[i] + g.start:offsets[i] + g.stop] = plants[i].state_space()[2][0]
     for coupling in couplings:
         source, target = coupling.from_axis, coupling.to_axis
         if not (0 <= source < n_axes and 0 <= target < n_axes and source != target):
@@ -140,6 +144,7 @@ def _continuous_stage(plants, daqs, couplings):
             picked[2 * (mode - 1)] = 1.0
         g = blocks[source][4]
         columns = slice(offsets[source] + g.start, offsets[source] + g.stop)
+        position[target, columns] += coupling.gain * picked
         row = coupling.gain * daqs[target].sensor_gain_v_per_unit * picked
         sensed = blocks[target][5]
         if sensed is None:
@@ -148,7 +153,7 @@ def _continuous_stage(plants, daqs, couplings):
             aa, b_aa = sensed
             rows = slice(offsets[target] + aa.start, offsets[target] + aa.stop)
             a[rows, columns] += b_aa @ row[None, :]
-    return a, b, c, d
+    return a, b, c, d, position
 
 
 def discretise_stage(plants, daqs, sample_time_s: float, couplings=()) -> DiscreteStage:
@@ -156,7 +161,7 @@ def discretise_stage(plants, daqs, sample_time_s: float, couplings=()) -> Discre
     ``daqs[i]``) with their cross-couplings: the matrix exponential of the augmented system."""
     if len(plants) != len(daqs) or not plants:
         raise ValueError("a stage needs one DAQ chain per axis, and at least one axis")
-    a, b, c, d = _continuous_stage(list(plants), list(daqs), tuple(couplings))
+    a, b, c, d, position = _continuous_stage(list(plants), list(daqs), tuple(couplings))
     n, m = a.shape[0], b.shape[1]
     augmented = np.zeros((n + m, n + m))
     augmented[:n, :n] = a
@@ -166,7 +171,8 @@ def discretise_stage(plants, daqs, sample_time_s: float, couplings=()) -> Discre
     a_d, b_d = phi[:n, :n], phi[:n, n:]
     return DiscreteStage(np.ascontiguousarray(a_d), np.ascontiguousarray(b_d[:, :n_axes]),
                          np.ascontiguousarray(b_d[:, n_axes:]), np.ascontiguousarray(c),
-                         np.ascontiguousarray(d[:, n_axes:].diagonal()))
+                         np.ascontiguousarray(d[:, n_axes:].diagonal()),
+                         np.ascontiguousarray(position))
 
 
 def discretise_chain(plant: ModalPlant, daq: DaqChain, sample_time_s: float) -> DiscreteChain:
