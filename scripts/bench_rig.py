@@ -16,7 +16,7 @@ import bootstrap  # noqa: F401  (puts src/ packages on sys.path)
 import numpy as np  # noqa: E402
 from scipy import signal  # noqa: E402
 
-from nanopos_controller.kernels import LAWS  # noqa: E402
+from nanopos_controller.laws import LAWS  # noqa: E402
 from nanopos_plant.chain import discretise_chain  # noqa: E402
 from nanopos_plant.daq import Converter, DaqChain  # noqa: E402
 from nanopos_plant.presets import load_plant  # noqa: E402

@@ -19,10 +19,11 @@ by ``m / (m + dm)``, ``zeta_1`` by its square root, the static gain stays) moves
 
 Bandwidth. From the closed-loop frequency response ``r -> y`` of the rig's discrete loop: the
 exact ZOH discretisation of the 4-mode loaded stage (``nanopos_plant.chain.discretise_chain``, ideal
-DAQ) closed with the kernel's per-sample arithmetic (``irc.linear_model``), as
-``stability.check_plant_loop`` builds it. ``-3 dB`` is the first frequency at which ``|T|``
-falls below ``1/sqrt(2)``; ``+-3 dB`` (the paper's wording, "the +-3 dB criterion") the first at
-which it leaves ``[1/sqrt(2), sqrt(2)]``, so that a resonant peak above +3 dB ends it too.
+DAQ) closed with the kernel's per-sample arithmetic (``irc.linear_model``):
+``stability.closed_loop``, the loop ``stability.check_plant_loop`` checks. ``-3 dB`` is the first
+frequency at which ``|T|`` falls below ``1/sqrt(2)``; ``+-3 dB`` (the paper's wording, "the +-3
+dB criterion") the first at which it leaves ``[1/sqrt(2), sqrt(2)]``, so that a resonant peak
+above +3 dB ends it too.
 Stability of each loop on the true loaded axis is ``check_plant_loop`` with margin 0 (spectral
 radius < 1). A swept-sine cross-check runs sines at the measured bandwidth through
 ``SampleLoop`` (the rig's compiled loop) and reports their gain (0.7071 expected).
@@ -51,7 +52,6 @@ import scipy.optimize  # noqa: E402
 
 from nanopos_controller import irc, stability  # noqa: E402
 from nanopos_estimator.algebraic import estimate_parameters  # noqa: E402
-from nanopos_plant.chain import discretise_chain  # noqa: E402
 from nanopos_plant.daq import Converter, DaqChain  # noqa: E402
 from nanopos_plant.modal import ModalPlant  # noqa: E402
 from nanopos_plant.payload import PayloadEvent  # noqa: E402
@@ -85,23 +85,11 @@ def loaded_plant(f1_hz: float, plant: ModalPlant = NOMINAL) -> ModalPlant:
     return PayloadEvent(0.0, (f_hz / f1_hz) ** 2 - 1.0).apply(plant)
 
 
-def closed_loop(plant: ModalPlant, params, daq: DaqChain = IDEAL_DAQ,
-                sample_time_s: float = SAMPLE_TIME_S):
-    """``(A, b, c)`` of the rig's discrete loop from ``r_k`` to ``y_k`` (IRC kernel around the
-    ZOH-discretised chain), state ``[chain, kernel]`` as in ``stability.check_plant_loop``."""
-    chain = discretise_chain(plant, daq, sample_time_s)
-    a_c, b_c, c_c, d_c = irc.linear_model(np.asarray(params, float), sample_time_s)
-    b_u, c = chain.b_u[:, None], chain.c[None, :]
-    a = np.block([[chain.a + d_c[1] * b_u @ c, b_u @ c_c[None, :]],
-                  [b_c[:, 1:2] @ c, a_c]])
-    b = np.concatenate([chain.b_u * d_c[0], b_c[:, 0]])
-    return a, b, np.concatenate([chain.c, np.zeros(a_c.shape[0])])
-
-
 def closed_loop_response(plant: ModalPlant, params, frequency_hz,
                          sample_time_s: float = SAMPLE_TIME_S) -> np.ndarray:
     """Complex ``T(e^{j 2 pi f T})`` from ``r`` to ``y`` at each frequency."""
-    a, b, c = closed_loop(plant, params, sample_time_s=sample_time_s)
+    loop = stability.closed_loop("irc", params, plant, IDEAL_DAQ, sample_time_s=sample_time_s)
+    a, b, c = loop.a, loop.b, loop.c
     f = np.atleast_1d(np.asarray(frequency_hz, float))
     z = np.exp(2j * np.pi * f * sample_time_s)
     n = a.shape[0]
@@ -111,7 +99,7 @@ def closed_loop_response(plant: ModalPlant, params, frequency_hz,
 
 
 def spectral_radius(plant: ModalPlant, params) -> float:
-    a, _, _ = closed_loop(plant, params)
+    a = stability.closed_loop("irc", params, plant, IDEAL_DAQ, sample_time_s=SAMPLE_TIME_S).a
     return float(np.max(np.abs(np.linalg.eigvals(a))))
 
 

@@ -26,7 +26,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from nanopos_controller import pi2  # noqa: E402
+from nanopos_controller import pi2_analysis as pi2  # noqa: E402
 from nanopos_plant.presets import load_plant  # noqa: E402
 
 SAMPLE_TIME_S = 20e-6  # Sec. 2.2, dSPACE DS1103

@@ -47,8 +47,9 @@ import numpy as np  # noqa: E402
 import scipy.signal  # noqa: E402
 from reproduce_seed003_windup import RoundedTriangle, Table  # noqa: E402
 
-from nanopos_controller import conditional_pi2 as cpi2  # noqa: E402
-from nanopos_controller import irc, pi2, stability  # noqa: E402
+from nanopos_controller import irc, stability  # noqa: E402
+from nanopos_controller import pi2_analysis as pi2  # noqa: E402
+from nanopos_controller import pi2_law as cpi2  # noqa: E402
 from nanopos_plant.chain import discretise_chain  # noqa: E402
 from nanopos_plant.daq import Converter, DaqChain  # noqa: E402
 from nanopos_plant.presets import load_plant  # noqa: E402

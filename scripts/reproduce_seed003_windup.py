@@ -33,8 +33,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import scipy.signal  # noqa: E402
 
-from nanopos_controller import conditional_pi2 as cpi2  # noqa: E402
-from nanopos_controller import pi2  # noqa: E402
+from nanopos_controller import pi2_analysis as pi2  # noqa: E402
+from nanopos_controller import pi2_law as cpi2  # noqa: E402
 from nanopos_plant.chain import discretise_chain  # noqa: E402
 from nanopos_plant.daq import Converter, DaqChain  # noqa: E402
 from nanopos_plant.presets import load_plant  # noqa: E402

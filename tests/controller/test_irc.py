@@ -1,16 +1,15 @@
-"""IRC with integral tracking: eq. 16, the per-sample kernel, anti-windup, bumpless retuning."""
-import dataclasses
+"""IRC with integral tracking: eq. 16, the discrete loop, the rig's loop, anti-windup. The law
+contract (kernel = linear model, default tuning, sample time, bumpless) is ``test_laws.py``."""
 import math
 
 import numpy as np
 import pytest
 
-from nanopos_controller import irc, kernels
-from nanopos_plant.chain import discretise_chain
+from nanopos_controller import irc, stability
 from nanopos_plant.daq import DaqChain
 from nanopos_plant.modal import ModalPlant, payload_scaled
 from nanopos_plant.presets import load_plant
-from nanopos_plant.reference import Step, Triangle
+from nanopos_plant.reference import Step
 from nanopos_rig.sample_loop import SampleLoop
 
 SAMPLE_TIME_S = 1.0 / 30e3
@@ -105,12 +104,8 @@ def test_params_refuse_an_empty_range_and_a_bad_sample_time():
 
 def _closed_loop_matrices(plant, params):
     """The discrete loop (rig chain + kernel's linear model) with input r and output y."""
-    chain = discretise_chain(plant, DaqChain(), SAMPLE_TIME_S)
-    a_c, b_c, c_c, d_c = irc.linear_model(params, SAMPLE_TIME_S)
-    b_u, c = chain.b_u[:, None], chain.c[None, :]
-    a = np.block([[chain.a + d_c[1] * b_u @ c, b_u @ c_c[None, :]], [b_c[:, 1:2] @ c, a_c]])
-    b = np.concatenate([chain.b_u * d_c[0], b_c[:, 0]])
-    return a, b, np.concatenate([chain.c, np.zeros(a_c.shape[0])])
+    loop = stability.closed_loop("irc", params, plant, DaqChain(), sample_time_s=SAMPLE_TIME_S)
+    return loop.a, loop.b, loop.c
 
 
 def test_discrete_loop_keeps_the_butterworth_pattern():
@@ -135,34 +130,6 @@ def test_discrete_loop_bandwidth(plant, expected_hz):
     assert bandwidth_hz == pytest.approx(expected_hz, abs=0.5)
 
 
-def test_kernel_is_its_linear_model():
-    params = _tuning(X_MODE).params(SAMPLE_TIME_S, -1e6, 1e6)
-    a, b, c, d = irc.linear_model(params, SAMPLE_TIME_S)
-    rng = np.random.default_rng(1)
-    inputs = rng.standard_normal((500, 2))
-    state = np.zeros(irc.STATE_SIZE)
-    x = np.zeros(3)
-    for r, y in inputs:
-        u = kernels.control_step(kernels.LAWS["irc"].law_id, params, state, r, y)
-        assert u == pytest.approx(c @ x + d @ [r, y], rel=1e-12, abs=1e-12)
-        x = a @ x + b @ [r, y]
-        np.testing.assert_allclose(state, x, rtol=1e-12, atol=1e-12)
-
-
-def test_linear_model_refuses_another_sample_time():
-    with pytest.raises(ValueError, match="sample_time_s"):
-        irc.linear_model(_tuning(X_MODE).params(1.0 / 20e3), SAMPLE_TIME_S)
-
-
-def test_default_params_hold_the_output_at_zero():
-    law = kernels.get_law("irc")
-    assert law.param_names[:3] == ("k_d", "d", "k_t")
-    state = np.zeros(law.state_size)
-    outputs = [kernels.control_step(law.law_id, law.default_params(), state, 1.0, 0.3)
-               for _ in range(10)]
-    assert outputs == [0.0] * 10
-
-
 @pytest.mark.parametrize("plant", [ModalPlant((X_MODE,)), X_AXIS], ids=["1mode", "4mode"])
 def test_rig_step_tracks_and_damps(plant):
     n = 3000  # 0.1 s
@@ -173,48 +140,6 @@ def test_rig_step_tracks_and_damps(plant):
     late = slice(300, n)  # from 10 ms on
     assert np.ptp(closed[late]) < 0.05 * np.ptp(opened[late])
     assert closed.max() < 0.25  # the Butterworth step overshoots 11 %, the open loop ~100 %
-
-
-def _retune_boundary(plant, law=None, monkeypatch=None):
-    """|du| at a mid-run swap and the typical per-sample change before it."""
-    if law is not None:
-        monkeypatch.setitem(kernels.LAWS, "irc", law)
-    old = _tuning(X_MODE).params(SAMPLE_TIME_S)
-    # an estimate with sigma 20 % low: k_d rises by 56 %, d and k_t fall by 36 %
-    new = irc.tune_irc(X_MODE.omega_n_rad_s, X_MODE.zeta, 0.8 * X_MODE.sigma) \
-        .params(SAMPLE_TIME_S)
-    loop = SampleLoop(plant, DaqChain(), SAMPLE_TIME_S, Triangle(0.2, 35.0), scheme="irc",
-                      tuning=old)
-    before = np.concatenate([loop.run_block(30).actuator_v for _ in range(40)])
-    loop.request_tuning("irc", new)
-    after = loop.run_block(30).actuator_v
-    typical = np.median(np.abs(np.diff(before[-300:])))
-    return abs(after[0] - before[-1]), typical
-
-
-@pytest.mark.parametrize("plant", [ModalPlant((X_MODE,)), X_AXIS], ids=["1mode", "4mode"])
-def test_rig_retuning_is_bumpless(plant, monkeypatch):
-    jump, typical = _retune_boundary(plant)
-    print(f"jump {jump:.2e} V, typical per-sample change {typical:.2e} V")
-    assert jump < 2.0 * typical
-    # the same swap keeping the state as it is jumps: the check above has teeth
-    naive = dataclasses.replace(kernels.LAWS["irc"], bumpless=lambda old, new, state: state)
-    naive_jump, _ = _retune_boundary(plant, naive, monkeypatch)
-    print(f"without the shift: jump {naive_jump:.2e} V")
-    assert naive_jump > 5.0 * typical
-
-
-def test_bumpless_keeps_the_next_output_at_equilibrium():
-    old = _tuning(X_MODE).params(SAMPLE_TIME_S)
-    new = irc.tune_irc(X_MODE.omega_n_rad_s, X_MODE.zeta, 0.9 * X_MODE.sigma).params(SAMPLE_TIME_S)
-    state = np.zeros(irc.STATE_SIZE)
-    y = 0.2
-    for _ in range(2000):  # the kernel alone against y = r: the damping integrator settles
-        u = irc.step(old, state, y, y)
-    assert irc.step(old, state.copy(), y, y) == pytest.approx(u, abs=1e-12)
-    shifted = irc.bumpless(old, new, state)
-    assert irc.step(new, shifted, y, y) == pytest.approx(u, abs=1e-12)
-    assert abs(irc.step(new, state.copy(), y, y) - u) > 1e-3  # without the shift it moves
 
 
 def test_anti_windup_freezes_the_tracking_integral():

@@ -1,23 +1,14 @@
-"""PI + notch (seed 001, eq. 2): the kernel shared by ``notch`` and ``anf``, its linear model,
-the discrete notch, bumpless retuning, anti-windup, the rig's loop, and the ``anf``/``notch``
-retuning decisions."""
-import dataclasses
+"""PI + notch (seed 001, eq. 2): the kernel shared by ``notch`` and ``anf``, the discrete notch,
+moving the centre, anti-windup, the rig's loop, and the ``anf``/``notch`` retuning decisions.
+The law contract (kernel = linear model, default tuning, sample time, bumpless) is
+``test_laws.py``."""
 import math
 
 import numpy as np
 import pytest
-from seed001_loop import (
-    SAMPLE_TIME_S,
-    W40,
-    W56,
-    check_kernel_is_its_linear_model,
-    naive_law,
-    stage,
-    steady_amplitude,
-    swap_jump,
-)
+from seed001_loop import SAMPLE_TIME_S, W40, W56, stage, steady_amplitude, swap_jump
 
-from nanopos_controller import kernels, notch
+from nanopos_controller import laws, notch
 from nanopos_controller.retune import RULES, EstimateBounds, RigContext, decide
 from nanopos_controller.stability import check_plant_loop
 from nanopos_plant.daq import DaqChain
@@ -41,22 +32,14 @@ def _best_shift_error(sensor_v, reference_v, max_shift):
                for k in range(max_shift + 1))
 
 
-@pytest.mark.parametrize("scheme", ["notch", "anf"])
-def test_kernel_is_its_linear_model(scheme):
-    params = notch.notch_params(56.0, k_p=0.8, k_i=200.0, notch_zeta=0.7, notch_depth=0.05,
-                                sample_time_s=SAMPLE_TIME_S, u_min_v=-1e6, u_max_v=1e6)
-    check_kernel_is_its_linear_model(scheme, params, notch.linear_model, notch.STATE_SIZE, 3)
-
-
 def test_both_laws_run_the_same_kernel():
-    assert kernels.LAWS["notch"].law_id == 2 and kernels.LAWS["anf"].law_id == 3
-    assert kernels.LAWS["notch"].param_names == kernels.LAWS["anf"].param_names \
-        == notch.PARAM_NAMES
+    assert laws.LAWS["notch"].step is laws.LAWS["anf"].step is notch.step
+    assert laws.LAWS["notch"].param_names == laws.LAWS["anf"].param_names == notch.PARAM_NAMES
     params = _params(ANF)
     states = [np.zeros(notch.STATE_SIZE), np.zeros(notch.STATE_SIZE)]
     for k in range(200):
         r, y = math.sin(0.01 * k), 0.5 * math.sin(0.013 * k)
-        outputs = [kernels.control_step(kernels.LAWS[s].law_id, params, state, r, y)
+        outputs = [laws.control_step(laws.LAWS[s].law_id, params, state, r, y)
                    for s, state in zip(("notch", "anf"), states)]
         assert outputs[0] == outputs[1]
 
@@ -98,21 +81,11 @@ def test_notch_params_refuse_invalid_values(kwargs, name):
         notch.notch_params(values.pop("centre_hz"), **values)
 
 
-def test_linear_model_refuses_another_sample_time_and_a_centre_past_nyquist():
-    with pytest.raises(ValueError, match="sample_time_s"):
-        notch.linear_model(_params(ANF), 1.0 / 20e3)
+def test_linear_model_refuses_a_centre_past_nyquist():
     beyond = _params(ANF).copy()
     beyond[2] = 2 * math.pi * 6000.0
     with pytest.raises(ValueError, match="Nyquist"):
         notch.linear_model(beyond, SAMPLE_TIME_S)
-
-
-def test_default_params_hold_the_output_at_zero():
-    law = kernels.get_law("anf")
-    state = np.zeros(law.state_size)
-    outputs = [kernels.control_step(law.law_id, law.default_params(), state, 1.0, 0.3)
-               for _ in range(10)]
-    assert outputs == [0.0] * 10
 
 
 @pytest.mark.parametrize("scheme, design, bound_v", [("anf", ANF, 0.04), ("notch", NF, 0.2)])
@@ -147,30 +120,6 @@ def test_moving_the_centre_is_bumpless():
     jump, typical = swap_jump("anf", _params(ANF, 56.0), _params(ANF, 40.0))
     print(f"centre 56 -> 40 Hz: jump {jump:.2e} V, typical per-sample change {typical:.2e} V")
     assert jump < 2.0 * typical
-
-
-def test_retuning_centre_and_gains_is_bumpless(monkeypatch):
-    old = _params(ANF, 56.0)
-    new = _params(dataclasses.replace(ANF, k_p=0.5 * ANF.k_p + 0.1, k_i=0.6 * ANF.k_i), 50.0)
-    jump, typical = swap_jump("anf", old, new)
-    print(f"centre and gains: jump {jump:.2e} V, typical {typical:.2e} V")
-    assert jump < 2.0 * typical
-    naive_jump, _ = swap_jump("anf", old, new, naive_law("anf"), monkeypatch)
-    print(f"with the integral kept as it was: jump {naive_jump:.2e} V")
-    assert naive_jump > 5.0 * typical
-
-
-def test_bumpless_keeps_the_next_output_at_equilibrium():
-    old, new = _params(ANF, 56.0), _params(dataclasses.replace(ANF, k_i=0.5 * ANF.k_i), 45.0)
-    state = np.zeros(notch.STATE_SIZE)
-    for _ in range(3000):  # an error of 0.01 V for 0.3 s: the integral ramps, u follows
-        notch.step(old, state, 0.21, 0.2)
-    for _ in range(3000):  # then none: u settles where the integral left it
-        held = notch.step(old, state, 0.2, 0.2)
-    assert notch.step(old, state.copy(), 0.2, 0.2) == pytest.approx(held, abs=1e-12)
-    swapped = notch.bumpless(old, new, state)
-    assert notch.step(new, swapped, 0.2, 0.2) == pytest.approx(held, abs=1e-12)
-    assert abs(notch.step(new, state.copy(), 0.2, 0.2) - held) > 1e-3  # unshifted, u moves
 
 
 def test_anti_windup_holds_the_integral_and_leaves_saturation_soon():

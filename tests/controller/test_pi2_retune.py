@@ -1,16 +1,17 @@
 """Retuning the conditional-integrator PI² of seed 003 from an estimate: the ``pi2`` rule
 (k_p*, k_i* and the eq. 14 optimum for the rig's filters), its refusals, and the linear model
-of the kernel that the stability check closes around the predicted stage."""
+of the kernel that the stability check closes around the predicted stage (that the kernel is
+its linear model is ``test_laws.py``)."""
 import dataclasses
 import math
 
 import numpy as np
 import pytest
 
-from nanopos_controller import conditional_pi2 as cpi2
-from nanopos_controller import kernels, pi2, stability
+from nanopos_controller import pi2_analysis, pi2_law, stability
 from nanopos_controller.controller_settings import controller_settings
-from nanopos_controller.retune import RULES, RigContext, decide, pi2_loop_for
+from nanopos_controller.pi2_law import pi2_loop_for
+from nanopos_controller.retune import RULES, RigContext, decide
 from nanopos_plant.chain import discretise_chain
 from nanopos_plant.daq import Converter, DaqChain
 from nanopos_plant.presets import load_plant
@@ -22,10 +23,10 @@ CUTOFF_HZ = 849.8  # the Sec. 4.4 optimum (docs/pi2.md)
 STAGE = load_plant("seed003_stage")  # Table 1 with a 1 V/µm sensor: sigma**2 = beta0
 MODE = STAGE.modes[0]
 ESTIMATE = (MODE.omega_n_rad_s, MODE.zeta, MODE.sigma)
-K_I_STAR = pi2.integral_gain_limit(MODE.zeta, MODE.omega_n_rad_s, MODE.sigma**2)  # eq. 13
+K_I_STAR = pi2_analysis.integral_gain_limit(MODE.zeta, MODE.omega_n_rad_s, MODE.sigma**2)  # eq. 13
 RIG = RigContext(sample_time_s=SAMPLE_TIME_S, dac_min_v=-8.2086, dac_max_v=8.2086,
                  reconstruction_cutoff_hz=CUTOFF_HZ, anti_aliasing_cutoff_hz=CUTOFF_HZ)
-P = {name: i for i, name in enumerate(cpi2.PARAM_NAMES)}
+P = {name: i for i, name in enumerate(pi2_law.PARAM_NAMES)}
 
 
 def _with_filters(cutoff_hz):
@@ -38,7 +39,7 @@ def _with_filters(cutoff_hz):
 def test_true_parameters_give_the_papers_tuning_and_are_accepted():
     decision = decide("pi2", *ESTIMATE, rig=RIG)
     assert decision.accepted, decision.reason
-    assert decision.names == cpi2.PARAM_NAMES
+    assert decision.names == pi2_law.PARAM_NAMES
     values = np.array(decision.values)
     assert np.all(np.isfinite(values))
     assert values[P["k_p"]] == pytest.approx(0.1, rel=1e-9)  # Sec. 4.4
@@ -57,13 +58,13 @@ def test_true_parameters_give_the_papers_tuning_and_are_accepted():
 @pytest.mark.parametrize("cutoff_hz, margin_ratio", [(200.0, 5.04), (CUTOFF_HZ, 14.80),
                                                     (1200.0, 11.71)])
 def test_k_i_is_the_eq_14_argmin_over_the_integral_margin(cutoff_hz, margin_ratio):
-    """The rule's coarse margin scan finds the margin ``pi2.integral_gain_margin`` finds, so
-    its ``k_i`` is the Sec. 4.4 argmin of eq. (14) over ``(0, margin]``."""
+    """The rule's coarse margin scan finds the margin ``pi2_analysis.integral_gain_margin``
+    finds, so its ``k_i`` is the Sec. 4.4 argmin of eq. (14) over ``(0, margin]``."""
     loop = pi2_loop_for(*ESTIMATE, cutoff_hz=cutoff_hz, sample_time_s=SAMPLE_TIME_S)
-    margin = pi2.integral_gain_margin(dataclasses.replace(loop, k_i=K_I_STAR, k_ii=0.0))
+    margin = pi2_analysis.integral_gain_margin(dataclasses.replace(loop, k_i=K_I_STAR, k_ii=0.0))
     assert margin / K_I_STAR == pytest.approx(margin_ratio, abs=0.01)
-    expected = pi2.optimal_integral_gain(loop, k_i_max=margin,
-                                         frequency_hz=pi2.objective_frequencies_hz(25e3))
+    expected = pi2_analysis.optimal_integral_gain(
+        loop, k_i_max=margin, frequency_hz=pi2_analysis.objective_frequencies_hz(25e3))
     assert loop.k_i == pytest.approx(expected, rel=1e-6)
 
 
@@ -147,37 +148,8 @@ def _exact(**changes):
     """The Table 1 tuning with limits it never reaches and ``K_d`` held."""
     loop = dataclasses.replace(pi2_loop_for(*ESTIMATE, cutoff_hz=CUTOFF_HZ,
                                             sample_time_s=SAMPLE_TIME_S), **changes)
-    return cpi2.params_from_loop(loop, sample_time_s=SAMPLE_TIME_S, u_min_v=-1e6, u_max_v=1e6,
+    return pi2_law.params_from_loop(loop, sample_time_s=SAMPLE_TIME_S, u_min_v=-1e6, u_max_v=1e6,
                                  beta_k_v=1e6, estimate_k_d=False)
-
-
-TUNINGS = {"pi2": {}, "pi": {"k_ii": 0.0}, "p": {"k_i": 0.0, "k_ii": 0.0}}
-
-
-@pytest.mark.parametrize("feedforward", [True, False], ids=["ff", "no_ff"])
-@pytest.mark.parametrize("gains", TUNINGS.values(), ids=TUNINGS.keys())
-def test_kernel_is_its_linear_model(gains, feedforward):
-    params = _exact(**gains)
-    params[P["feedforward"]] = float(feedforward)
-    a, b, c, d = cpi2.linear_model(params, SAMPLE_TIME_S)
-    rng = np.random.default_rng(3)
-    n = 3000
-    t = np.arange(n) * SAMPLE_TIME_S
-    reference = Triangle(1.0, 50.0).evaluate(t) + 1e-3 * rng.standard_normal(n)
-    reference[0] = 0.0  # a kernel at rest starts from r_0
-    measured = reference + 0.05 * rng.standard_normal(n)
-    state, x = np.zeros(cpi2.STATE_SIZE), np.zeros(6)
-    kernel_u, model_u = np.empty(n), np.empty(n)
-    for k in range(n):
-        inputs = np.array([reference[k], measured[k]])
-        kernel_u[k] = kernels.control_step(kernels.LAWS["pi2"].law_id, params, state, *inputs)
-        model_u[k] = c @ x + d @ inputs
-        x = a @ x + b @ inputs
-    np.testing.assert_allclose(model_u, kernel_u, rtol=0.0, atol=1e-9)
-    names = ("int_error_v_s", "int2_error_v_s2", "rho_v", "rho_rate_v_s", "r_prev_v",
-             "r_prev2_v")
-    kept = state[[cpi2.STATE_NAMES.index(name) for name in names]]
-    np.testing.assert_allclose(x, kept, rtol=1e-9, atol=1e-12)
 
 
 def test_prediction_is_the_rig_loop():
@@ -190,7 +162,7 @@ def test_prediction_is_the_rig_loop():
     block = SampleLoop(STAGE, daq, SAMPLE_TIME_S, reference, scheme="pi2",
                        tuning=params).run_block(n)
     chain = discretise_chain(STAGE, daq, SAMPLE_TIME_S)
-    a_c, b_c, c_c, d_c = cpi2.linear_model(params, SAMPLE_TIME_S)
+    a_c, b_c, c_c, d_c = pi2_law.linear_model(params, SAMPLE_TIME_S)
     x, xc = np.zeros(chain.a.shape[0]), np.zeros(a_c.shape[0])
     predicted = np.empty(n)
     for k, r in enumerate(reference.evaluate(np.arange(n) * SAMPLE_TIME_S)):
@@ -201,7 +173,6 @@ def test_prediction_is_the_rig_loop():
 
 
 @pytest.mark.parametrize("change, words", [
-    ({"sample_time_s": 1.0 / 30e3}, "sample_time_s"),
     ({"u_min_v": 2e6}, "u_min_v < u_max_v"),
     ({"anti_aliasing_cutoff_rad_s": 0.0}, "anti_aliasing_cutoff_rad_s"),
     ({"amplifier_gain": 0.0}, "amplifier_gain"),
@@ -211,7 +182,7 @@ def test_linear_model_refuses_a_tuning_it_cannot_model(change, words):
     for name, value in change.items():
         params[P[name]] = value
     with pytest.raises(ValueError, match=words):
-        cpi2.linear_model(params, SAMPLE_TIME_S)
+        pi2_law.linear_model(params, SAMPLE_TIME_S)
     verdict = stability.check_closed_loop("pi2", params, *ESTIMATE, sample_time_s=SAMPLE_TIME_S,
                                           reconstruction_cutoff_hz=CUTOFF_HZ,
                                           anti_aliasing_cutoff_hz=CUTOFF_HZ)

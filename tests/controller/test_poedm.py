@@ -19,7 +19,7 @@ from nanopos_controller.poedm import (
     observer_weight_for,
 )
 from nanopos_controller.supervisor_settings import supervisor_settings
-from nanopos_estimator.blocks import BlockEstimator
+from nanopos_estimator.block_answers import BlockEstimator
 from nanopos_estimator.rls import VffRlsTracker, make_settings
 from nanopos_plant.daq import DaqChain
 from nanopos_plant.reference import Triangle

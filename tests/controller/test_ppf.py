@@ -1,23 +1,13 @@
-"""PI + positive position feedback (seed 001, Fig. 1a): kernel, linear model, the discrete
-filter, the inner loop's stability limit, damping, bumpless retuning, anti-windup, the rig's
-loop and the ``ppf`` retuning decision."""
-import dataclasses
+"""PI + positive position feedback (seed 001, Fig. 1a): the discrete filter, the inner loop's
+stability limit, damping, anti-windup, the rig's loop and the ``ppf`` retuning decision. The law
+contract (kernel = linear model, default tuning, sample time, bumpless) is ``test_laws.py``."""
 import math
 
 import numpy as np
 import pytest
-from seed001_loop import (
-    SAMPLE_TIME_S,
-    W40,
-    W56,
-    check_kernel_is_its_linear_model,
-    naive_law,
-    stage,
-    steady_amplitude,
-    swap_jump,
-)
+from seed001_loop import SAMPLE_TIME_S, W40, W56, stage, steady_amplitude
 
-from nanopos_controller import kernels, ppf
+from nanopos_controller import ppf
 from nanopos_controller.retune import EstimateBounds, RigContext, decide
 from nanopos_controller.stability import check_plant_loop
 from nanopos_plant.daq import DaqChain
@@ -31,12 +21,6 @@ BOUNDS = EstimateBounds(min_frequency_hz=10.0)
 
 def _params(design=DESIGN, omega_rad_s=W56, **kwargs):
     return design.params(omega_rad_s, omega_rad_s, sample_time_s=SAMPLE_TIME_S, **kwargs)
-
-
-def test_kernel_is_its_linear_model():
-    params = ppf.ppf_params(56.0, ppf_zeta=0.6, ppf_gain=0.7, k_p=0.3, k_i=80.0,
-                            sample_time_s=SAMPLE_TIME_S, u_min_v=-1e6, u_max_v=1e6)
-    check_kernel_is_its_linear_model("ppf", params, ppf.linear_model, ppf.STATE_SIZE, 4)
 
 
 def test_discrete_filter_is_the_continuous_one_at_dc_and_at_its_frequency():
@@ -77,20 +61,6 @@ def test_ppf_params_refuse_invalid_values(kwargs, name):
         ppf.ppf_params(values.pop("filter_hz"), **values)
 
 
-def test_linear_model_refuses_another_sample_time():
-    with pytest.raises(ValueError, match="sample_time_s"):
-        ppf.linear_model(_params(), 1.0 / 20e3)
-
-
-def test_default_params_hold_the_output_at_zero():
-    law = kernels.get_law("ppf")
-    assert law.law_id == 4 and law.param_names == ppf.PARAM_NAMES
-    state = np.zeros(law.state_size)
-    outputs = [kernels.control_step(law.law_id, law.default_params(), state, 1.0, 0.3)
-               for _ in range(10)]
-    assert outputs == [0.0] * 10
-
-
 def test_design_rule_scales_gamma_with_the_inverse_static_gain():
     values = dict(zip(ppf.PARAM_NAMES, DESIGN.params(W40, 2.0 * W40,
                                                      sample_time_s=SAMPLE_TIME_S)))
@@ -122,19 +92,6 @@ def test_ppf_damps_the_resonance():
         print(f"{frequency_hz} Hz: |y/r| {peaked:.3f} without PPF, {flat:.3f} with it")
         assert flat < 0.3 * peaked
     assert steady_amplitude("ppf", undamped, 56.0) / 0.1 > 1.0
-
-
-def test_rig_retuning_is_bumpless(monkeypatch):
-    old = _params()
-    retuned = dataclasses.replace(DESIGN, k_p=0.5 * DESIGN.k_p + 0.1, k_i=1.5 * DESIGN.k_i,
-                                  gain_ratio=0.5 * DESIGN.gain_ratio)
-    new = _params(retuned, W40)
-    jump, typical = swap_jump("ppf", old, new)
-    print(f"jump {jump:.2e} V, typical per-sample change {typical:.2e} V")
-    assert jump < 2.0 * typical
-    naive_jump, _ = swap_jump("ppf", old, new, naive_law("ppf"), monkeypatch)
-    print(f"with the integral kept as it was: jump {naive_jump:.2e} V")
-    assert naive_jump > 5.0 * typical
 
 
 def test_anti_windup_holds_the_integral_and_leaves_saturation_soon():

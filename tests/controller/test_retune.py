@@ -92,5 +92,28 @@ def test_rig_context_from_rig_parameters():
     assert settings.rig == RigContext(dac_max_v=8.0, min_modulus_margin=0.2, beta_k_v=1.5)
 
 
-def test_bounds_object_reports_reason():
-    assert EstimateBounds().check(W_X, 0.011, 3200.0) == ""
+@pytest.mark.parametrize("estimate, reason", [
+    ((W_X, 0.011, 3200.0), ""),
+    ((float("nan"), 0.011, 3200.0), "estimate refused: omega_n_rad_s = nan is not finite"),
+    ((W_X, float("inf"), 3200.0), "estimate refused: zeta = inf is not finite"),
+    ((W_X, 0.011, float("-inf")), "estimate refused: sigma = -inf is not finite"),
+    ((2 * math.pi * 20.0, 0.011, 3200.0), "estimate refused: f1 = 20.0 Hz outside [50, 5000] Hz"),
+    ((2 * math.pi * 6000.0, 0.011, 3200.0),
+     "estimate refused: f1 = 6000.0 Hz outside [50, 5000] Hz"),
+    ((W_X, 5e-5, 3200.0), "estimate refused: zeta = 5e-05 outside [0.0001, 0.3]"),
+    ((W_X, 0.6, 3200.0), "estimate refused: zeta = 0.6 outside [0.0001, 0.3]"),
+    ((W_X, 0.011, 0.5), "estimate refused: sigma = 0.5 outside [1, 100000]"),
+    ((W_X, 0.011, 2e5), "estimate refused: sigma = 2e+05 outside [1, 100000]"),
+])
+def test_bounds_object_reports_reason(estimate, reason):
+    """Empty for an acceptable estimate, else the reason, naming the value and the bounds."""
+    assert EstimateBounds().check(*estimate) == reason
+
+
+def test_bounds_are_inclusive_and_configurable():
+    bounds = EstimateBounds(min_frequency_hz=10.0, max_frequency_hz=100.0, min_zeta=0.01,
+                            max_zeta=0.02, min_sigma=10.0, max_sigma=20.0)
+    assert bounds.check(2 * math.pi * 10.0, 0.01, 20.0) == ""
+    assert "f1 = 5.0 Hz outside [10, 100] Hz" in bounds.check(2 * math.pi * 5.0, 0.01, 20.0)
+    assert "zeta = 0.03 outside [0.01, 0.02]" in bounds.check(2 * math.pi * 50.0, 0.03, 20.0)
+    assert "sigma = 25 outside [10, 20]" in bounds.check(2 * math.pi * 50.0, 0.015, 25.0)

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from nanopos_estimator import estimator_settings
-from nanopos_estimator.blocks import BlockEstimator
+from nanopos_estimator.block_answers import BlockEstimator
 from nanopos_estimator.rls import (
     TRACKER_METHODS,
     DeltaRlsTracker,
@@ -39,8 +39,8 @@ OMEGA_AFTER = 2 * math.pi * 40.0
 ZETA = 0.01
 CHANGE_S = 0.5
 DURATION_S = 1.5
-TRACKERS = {"rls": RlsTracker, "ff": FfRlsTracker, "vff": VffRlsTracker,
-            "delta": DeltaRlsTracker}
+TRACKERS = {"rls": RlsTracker, "ff_rls": FfRlsTracker, "vff_rls": VffRlsTracker,
+            "delta_rls": DeltaRlsTracker}
 STEP = Step(amplitude_v=1.0, start_s=0.1)
 
 
@@ -115,7 +115,7 @@ def test_resonance_recovered_on_a_noiseless_plant(method):
 
 # --- tracking the 56 -> 40 Hz change ------------------------------------------------------
 
-@pytest.mark.parametrize("method", ["ff", "vff"])
+@pytest.mark.parametrize("method", ["ff_rls", "vff_rls"])
 def test_ff_and_vff_track_the_change_at_high_snr(method):
     u, y = record(90.0)
     track = track_resonance(u, y, SAMPLE_TIME_S, method)
@@ -133,7 +133,8 @@ def test_vff_settles_no_later_than_ff_at_the_same_lambda_min():
     (With the printed ``+`` VFF is the slower of the two.)"""
     for seed in range(5):
         u, y = record(90.0, seed)
-        ff, vff = (settle_time_s(track_resonance(u, y, SAMPLE_TIME_S, m)) for m in ("ff", "vff"))
+        ff, vff = (settle_time_s(track_resonance(u, y, SAMPLE_TIME_S, m))
+                   for m in ("ff_rls", "vff_rls"))
         assert vff <= ff, seed
 
 
@@ -145,9 +146,27 @@ def test_plain_rls_does_not_track_the_change():
 
 
 def test_arx_fit_is_lost_in_noise_at_40_db():
-    """The reason for the delta tracker: at 40 dB FF-RLS does not settle at all."""
+    """The reason for the delta tracker: the FF-RLS fit of eq. 12 that settles on 40 Hz at
+    90 dB is lost in the noise at 40 dB on the same run (same seed, 316 times the sensor
+    noise). It keeps fitting, but its estimate wanders tens of Hz around, never settles and is
+    never accepted after the change."""
+    u, y = record(90.0)
+    clean = track_resonance(u, y, SAMPLE_TIME_S, "ff_rls")
     u, y = record(40.0)
-    assert settle_time_s(track_resonance(u, y, SAMPLE_TIME_S, "ff")) == math.inf
+    noisy = track_resonance(u, y, SAMPLE_TIME_S, "ff_rls")
+    late = clean.time_s >= CHANGE_S + 0.2            # the same samples in both tracks
+    clean_hz = clean.omega_n_rad_s[late] / (2 * math.pi)
+    noisy_hz = noisy.omega_n_rad_s[late] / (2 * math.pi)
+    # at 90 dB the tracker works: settled within 70 ms, on 40 Hz, steady
+    assert settle_time_s(clean) < 0.07
+    assert np.all(np.abs(clean_hz / 40.0 - 1) < 0.01) and np.std(clean_hz) < 0.1
+    # at 40 dB: the fit runs (a damped mode at most samples), but far off and wandering
+    assert np.isfinite(noisy_hz).mean() > 0.5
+    finite = noisy_hz[np.isfinite(noisy_hz)]
+    assert np.std(finite) > 5.0                      # Hz; 50 times the 90 dB spread
+    assert np.mean(np.abs(finite / 40.0 - 1) > 0.05) > 0.5
+    assert settle_time_s(noisy) == math.inf
+    assert not [e for e in noisy.estimates if e.time_s > CHANGE_S]
 
 
 @pytest.mark.parametrize("reference", [STEP, Constant(0.0)], ids=["step", "noise_only"])
@@ -155,7 +174,7 @@ def test_delta_settles_within_30_ms_at_40_db_in_every_seed(reference):
     settles = []
     for seed in range(5):
         u, y = record(40.0, seed, reference=reference)
-        track = track_resonance(u, y, SAMPLE_TIME_S, "delta")
+        track = track_resonance(u, y, SAMPLE_TIME_S, "delta_rls")
         settles.append(settle_time_s(track))
         accepted = [e for e in track.estimates if e.time_s > CHANGE_S + 0.03]
         assert accepted and all(abs(e.omega_n_rad_s / OMEGA_AFTER - 1) < 0.01
@@ -167,7 +186,7 @@ def test_delta_settles_within_30_ms_at_40_db_in_every_seed(reference):
 def test_vff_forgetting_factor_stays_within_its_bounds():
     for snr_db in (40.0, 90.0):
         u, y = record(snr_db)
-        lam = track_resonance(u, y, SAMPLE_TIME_S, "vff", min_forgetting_factor=0.97,
+        lam = track_resonance(u, y, SAMPLE_TIME_S, "vff_rls", min_forgetting_factor=0.97,
                               rate_gain=1e4).forgetting_factor
         assert np.all(lam >= 0.97 - 1e-12) and np.all(lam <= 1.0)
         assert lam.min() < 0.975 and lam.max() > 0.995    # eq. 10 uses the whole range
@@ -202,22 +221,22 @@ def test_unknown_setting_is_refused_by_name():
     with pytest.raises(ValueError, match="'memory_time_s'"):
         FfRlsTracker(SAMPLE_TIME_S, memory_time_s=0.01)     # a delta setting, not FF's
     with pytest.raises(ValueError, match="'lambda_min'"):
-        track_resonance(np.zeros(10), np.zeros(10), SAMPLE_TIME_S, "vff", lambda_min=0.9)
+        track_resonance(np.zeros(10), np.zeros(10), SAMPLE_TIME_S, "vff_rls", lambda_min=0.9)
     with pytest.raises(ValueError, match="'method'"):
-        VffRlsTracker(SAMPLE_TIME_S, method="ff")
+        VffRlsTracker(SAMPLE_TIME_S, method="ff_rls")
     with pytest.raises(ValueError, match="'kalman'"):
         track_resonance(np.zeros(10), np.zeros(10), SAMPLE_TIME_S, "kalman")
 
 
 @pytest.mark.parametrize("method, key, value", [
-    ("ff", "forgetting_factor", 0.0), ("ff", "forgetting_factor", 1.01),
-    ("vff", "min_forgetting_factor", 1.0), ("vff", "rate_gain", -1.0),
-    ("vff", "rate_gain", math.nan), ("rls", "initial_covariance", math.inf),
+    ("ff_rls", "forgetting_factor", 0.0), ("ff_rls", "forgetting_factor", 1.01),
+    ("vff_rls", "min_forgetting_factor", 1.0), ("vff_rls", "rate_gain", -1.0),
+    ("vff_rls", "rate_gain", math.nan), ("rls", "initial_covariance", math.inf),
     ("rls", "tolerance", "0.01"), ("rls", "check_window_s", 1e-4),
     ("rls", "min_excitation", 0.0), ("rls", "max_frequency_hz", 6000.0),
-    ("rls", "min_frequency_hz", True), ("delta", "memory_time_s", 1e-5),
-    ("delta", "detection_ratio", 0.5), ("delta", "prefilter_cutoff_hz", 5000.0),
-    ("delta", "prefilter_order", 4.0), ("delta", "prefilter_order", 9),
+    ("rls", "min_frequency_hz", True), ("delta_rls", "memory_time_s", 1e-5),
+    ("delta_rls", "detection_ratio", 0.5), ("delta_rls", "prefilter_cutoff_hz", 5000.0),
+    ("delta_rls", "prefilter_order", 4.0), ("delta_rls", "prefilter_order", 9),
 ])
 def test_invalid_setting_value_is_refused_with_key_and_value(method, key, value):
     with pytest.raises(ValueError) as info:
@@ -232,7 +251,7 @@ def test_invalid_sample_time_and_blocks():
             DeltaRlsTracker(bad)
     with pytest.raises(ValueError, match="equal length"):
         RlsTracker(SAMPLE_TIME_S).update(np.zeros(3), np.zeros(4))
-    settings = make_settings("ff", SAMPLE_TIME_S)
+    settings = make_settings("ff_rls", SAMPLE_TIME_S)
     assert settings.forgetting_factor == 0.995 and settings.memory_time_s is None
     assert settings.max_frequency_hz == pytest.approx(2500.0)
 
@@ -301,9 +320,8 @@ def test_running_values_reset_and_restarts():
     assert tracker.update(u[3000:], y[3000:])
 
 
-def test_block_estimator_uses_the_tracker_like_the_algebraic_one(monkeypatch):
-    """The estimator node's block logic takes the tracker unchanged once it is in METHODS."""
-    monkeypatch.setitem(estimator_settings.METHODS, "delta_rls", DeltaRlsTracker)
+def test_block_estimator_uses_the_tracker_like_the_algebraic_one():
+    """The estimator node's block logic takes the tracker as it takes the algebraic one."""
     u, y = record(40.0, change_s=None, duration_s=0.3)
     blocks = BlockEstimator("delta_rls", {"memory_time_s": 0.05})
     answers = [blocks.answer(i, k, SAMPLE_TIME_S, 1, u[k:k + 100], y[k:k + 100])

@@ -18,8 +18,9 @@ from nanopos_controller.controller_settings import controller_settings
 from nanopos_controller.poedm import Poedm
 from nanopos_controller.retune import RigContext, tuning_rule
 from nanopos_controller.supervisor_settings import supervisor_settings
-from nanopos_estimator.blocks import Answer, BlockEstimator
+from nanopos_estimator.block_answers import Answer, BlockEstimator
 from nanopos_estimator.estimator_settings import estimator_settings
+from nanopos_estimator.methods import estimation_method
 from nanopos_rig.rig_settings import build_loop
 
 from .scenario import Scenario
@@ -118,7 +119,9 @@ def run_pipeline(scenario: Scenario, namespace: str = "/x") -> PipelineRun:
             if answer is not None:
                 supervisor.observe_estimate(answer.converged, answer.omega_n_rad_s,
                                             answer.forgetting_factor,
-                                            has_forgetting=estimator.method == "vff_rls")
+                                            has_forgetting=estimation_method(
+                                                estimator.method
+                                            ).identification_by_forgetting_factor)
             end_s = (block.first_sample + block.sensor_v.size) * loop.sample_time_s
             decision = supervisor.decide(end_s)
             modes.append((block.index, decision))

@@ -43,7 +43,7 @@ import yaml
 from nanopos_common.checks import ParameterError
 from nanopos_common.paths import config_dir
 from nanopos_controller.controller_settings import CONTROLLER_PARAMETERS, controller_settings
-from nanopos_controller.kernels import get_law
+from nanopos_controller.laws import get_law
 from nanopos_controller.poedm import check_identification_threshold
 from nanopos_controller.retune import RigContext, tuning_rule
 from nanopos_controller.supervisor_settings import SUPERVISOR_PARAMETERS, supervisor_settings

@@ -2,66 +2,59 @@
 
 Seed 001 (Huang and Li, *Adaptive Notch Filter for Piezo-Actuated Nanopositioning System via
 Position and Online Estimate Dual-Mode*) places a notch between a PI controller and the stage
-(Fig. 1b, Fig. 5) to cancel the lightly damped resonance of eq. 1. The notch is eq. 2,
+(Fig. 1b, Fig. 5) to cancel the lightly damped resonance of eq. 1. The controller is
+``u = H(s) (k_p + k_i / s) (r - y)`` with the notch of eq. 2,
 
     H(s) = (s**2 + 2 xi_z omega_n s + omega_n**2) / (s**2 + 2 xi_n omega_n s + omega_n**2)
 
-with ``xi_z = 0`` as printed (an infinitely deep notch); ``xi_z = depth * xi_n`` here, so that
-``depth = |H(j omega_n)|`` (0: eq. 2; ``zeta_stage / xi_n``: the inverse model of the mode's
-poles; 1: no notch). The controller is ``u = H(s) (k_p + k_i / s) (r - y)``.
+and ``xi_z = depth * xi_n``, so that ``depth = |H(j omega_n)|`` (0: eq. 2 as printed; 1: no
+notch). The fixed notch (law ``notch``) and the adaptive one (law ``anf``) are this one kernel:
+the ANF's ``omega_n(t)`` is a tuning parameter its rule sets from the estimate, swapped
+bumplessly at a block boundary (Sec. 4 analyses the ANF as a non-adaptive NF between phases).
 
-The fixed notch (law ``notch``) and the adaptive one (law ``anf``) are this one kernel: the
-ANF's ``omega_n(t)`` is a tuning parameter that the controller sets from the estimate of the
-resonance (``retune.RULES["anf"]``) and the rig swaps bumplessly at a block boundary. Sec. 4 of
-the paper analyses the ANF as a non-adaptive NF whose centre moves only between closed-loop
-phases; so does the stability check.
+Per sample: the PI integral is trapezoidal (``pi_common``), ``v_k = k_p e_k + k_i s_k``; the
+notch is the bilinear transform prewarped at its centre, with ``k = 1 / tan(omega_n T / 2)``
+and ``D = k**2 + 2 xi_n k + 1``::
 
-Discretisation (the kernel the rig runs once per sample)
---------------------------------------------------------
-* The PI's integral is trapezoidal, ``s_k = s_{k-1} + T (e_k + e_{k-1}) / 2`` and
-  ``v_k = k_p e_k + k_i s_k`` (the bilinear transform of ``k_p + k_i / s``).
-* The notch is the bilinear transform prewarped at its centre, ``s -> c (1 - z**-1) /
-  (1 + z**-1)`` with ``c = omega_n / tan(omega_n T / 2)``: the discrete notch sits exactly at
-  ``omega_n`` (its zeros are on the unit circle at ``omega_n T`` for ``depth = 0``) and has the
-  continuous depth there. With ``k = 1 / tan(omega_n T / 2)`` and
-  ``D = k**2 + 2 xi_n k + 1``::
+    b0 = (k**2 + 2 xi_z k + 1) / D,  b1 = 2 (1 - k**2) / D,  b2 = (k**2 - 2 xi_z k + 1) / D
+    a1 = 2 (1 - k**2) / D,           a2 = (k**2 - 2 xi_n k + 1) / D
 
-      b0 = (k**2 + 2 xi_z k + 1) / D,  b1 = 2 (1 - k**2) / D,  b2 = (k**2 - 2 xi_z k + 1) / D
-      a1 = 2 (1 - k**2) / D,           a2 = (k**2 - 2 xi_n k + 1) / D
-
-* The notch runs in direct form I, ``w_k = b0 v_k + b1 v_{k-1} + b2 v_{k-2} - a1 w_{k-1}
-  - a2 w_{k-2}``: its state is the last two PI outputs and notch outputs, signals rather than
-  coefficient-dependent internal variables, so that a new centre continues from the same
-  history (below). ``u_k`` is ``w_k`` clipped to the tuning's output range.
-
-Anti-windup
------------
-``u`` is clipped to ``[u_min_v, u_max_v]``; the notch keeps its unclipped output ``w`` (a
-linear filter of the PI output). The integral integrates conditionally: a sample whose
-increment would push ``w`` further beyond a limit it is already past leaves ``s`` unchanged.
-
-Bumpless retuning
------------------
-The notch's history carries over unchanged: the new coefficients applied to the last inputs
-and outputs continue a slow signal (both notches have unit gain at DC, ``b0 + b1 + b2 = 1 + a1
-+ a2``) and the difference of the two notches' lags decays through the new poles. The PI output
-is kept continuous by the integral: ``s`` is set so that the new gains give the last PI output
-from the last error, ``k_p' e_{k-1} + k_i' s' = v_{k-1}``. A new tuning without integral
-action (``k_i' = 0``) cannot absorb a change of ``k_p``, and ``u`` may jump.
+run in direct form I, ``w_k = b0 v_k + b1 v_{k-1} + b2 v_{k-2} - a1 w_{k-1} - a2 w_{k-2}``;
+``u_k`` is ``w_k`` clipped to the output range, and the integral integrates conditionally. At a
+retune the notch's history carries over and ``s`` is set so that ``k_p' e_{k-1} + k_i' s' =
+v_{k-1}``. ``docs/seed001_control.md`` has the readings and the measurements.
 """
 from __future__ import annotations
 
 import dataclasses
 import math
-import numbers
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from nanopos_common.checks import finite, positive
 from nanopos_common.jit import jit
 
-__all__ = ["PARAM_NAMES", "STATE_NAMES", "STATE_SIZE", "NotchDesign", "SEED001_ANF_DESIGN",
-           "SEED001_NF_DESIGN", "default_params", "notch_params", "notch_coefficients", "step",
-           "bumpless", "linear_model"]
+from .contract import ControlLaw
+from .pi_common import (
+    DEFAULT_RANGE_V,
+    check_filter,
+    check_model_tuning,
+    clip,
+    integral_model,
+    output_range,
+    prewarp,
+    pushes_out,
+    trapezoid_integral,
+)
+
+if TYPE_CHECKING:
+    from .retune import RigContext
+
+__all__ = ["NOTCH_LAW", "ANF_LAW", "PARAM_NAMES", "PARAM_UNITS", "STATE_NAMES", "STATE_SIZE",
+           "NotchDesign", "SEED001_ANF_DESIGN", "SEED001_NF_DESIGN", "default_params",
+           "notch_params", "notch_coefficients", "step", "bumpless", "linear_model",
+           "anf_rule", "notch_rule"]
 
 PARAM_NAMES = ("k_p", "k_i", "notch_omega_rad_s", "notch_zeta", "notch_depth", "sample_time_s",
                "u_min_v", "u_max_v")
@@ -69,19 +62,19 @@ PARAM_NAMES = ("k_p", "k_i", "notch_omega_rad_s", "notch_zeta", "notch_depth", "
 ``omega_n`` (rad/s), its pole damping ``xi_n`` (the width: the -3 dB band is about
 ``2 xi_n omega_n`` wide) and its depth ``|H(j omega_n)|`` (0 for eq. 2); the sample time the
 kernel integrates with and the output range it clips to."""
+PARAM_UNITS = ("V/V", "V/(V s)", "rad/s", "1", "1", "s", "V", "V")
 STATE_NAMES = ("int_error_v_s", "error_v", "pi_v", "pi_prev_v", "notch_v", "notch_prev_v")
 """``s_{k-1}``, ``e_{k-1}``, ``v_{k-1}``, ``v_{k-2}``, ``w_{k-1}``, ``w_{k-2}``."""
 STATE_SIZE = len(STATE_NAMES)
 
 _INT, _ERROR, _V1, _V2, _W1, _W2 = range(STATE_SIZE)
 _DEFAULT_SAMPLE_TIME_S = 1e-4  # the 10 kHz of seed 001, Sec. 5
-_DEFAULT_RANGE_V = 10.0
 
 
 @jit
 def _coefficients(omega_rad_s, zeta, depth, t):
     """``(b0, b1, b2, a1, a2)`` of eq. 2, bilinear, prewarped at ``omega_rad_s``."""
-    k = 1.0 / math.tan(0.5 * omega_rad_s * t)
+    k = prewarp(omega_rad_s, t)
     kk = k * k
     zero = 2.0 * depth * zeta * k
     pole = 2.0 * zeta * k
@@ -111,26 +104,10 @@ def notch_coefficients(omega_rad_s: float, zeta: float, depth: float,
                                   float(sample_time_s)))
 
 
-def _finite(name: str, value, *, positive: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) \
-            or not math.isfinite(value) or (positive and value <= 0.0):
-        raise ValueError(f"{name} must be a finite number{' > 0' if positive else ''}, "
-                         f"got {value!r}")
-    return float(value)
-
-
-def _check_filter(prefix: str, omega_rad_s: float, zeta: float, sample_time_s: float) -> None:
-    if not 0.0 < omega_rad_s < math.pi / sample_time_s:
-        raise ValueError(f"{prefix}_omega_rad_s must be in (0, {math.pi / sample_time_s!r}) "
-                         f"(below the Nyquist frequency), got {omega_rad_s!r}")
-    if not zeta > 0.0:
-        raise ValueError(f"{prefix}_zeta must be > 0, got {zeta!r}")
-
-
 def notch_params(centre_hz: float, *, k_p: float, k_i: float, notch_zeta: float,
                  notch_depth: float = 0.0, sample_time_s: float,
-                 u_min_v: float = -_DEFAULT_RANGE_V,
-                 u_max_v: float = _DEFAULT_RANGE_V) -> np.ndarray:
+                 u_min_v: float = -DEFAULT_RANGE_V,
+                 u_max_v: float = DEFAULT_RANGE_V) -> np.ndarray:
     """The kernel's parameter vector from design values.
 
     Parameters
@@ -159,19 +136,16 @@ def notch_params(centre_hz: float, *, k_p: float, k_i: float, notch_zeta: float,
     ValueError
         On a value out of range (named).
     """
-    t = _finite("sample_time_s", sample_time_s, positive=True)
-    omega = 2.0 * math.pi * _finite("centre_hz", centre_hz, positive=True)
-    zeta = _finite("notch_zeta", notch_zeta, positive=True)
-    _check_filter("notch", omega, zeta, t)
-    depth = _finite("notch_depth", notch_depth)
+    t = positive("sample_time_s", sample_time_s)
+    omega = 2.0 * math.pi * positive("centre_hz", centre_hz)
+    zeta = positive("notch_zeta", notch_zeta)
+    check_filter("notch", omega, zeta, t)
+    depth = finite("notch_depth", notch_depth)
     if not 0.0 <= depth <= 1.0:
         raise ValueError(f"notch_depth must be in [0, 1], got {notch_depth!r}")
-    gains = [_finite(name, value) for name, value in (("k_p", k_p), ("k_i", k_i))]
-    if min(gains) < 0.0:
-        raise ValueError(f"k_p and k_i must be >= 0, got {k_p!r}, {k_i!r}")
-    lo, hi = _finite("u_min_v", u_min_v), _finite("u_max_v", u_max_v)
-    if not lo < hi:
-        raise ValueError(f"output range must have u_min_v < u_max_v, got [{lo!r}, {hi!r}]")
+    gains = [positive(name, value, allow_zero=True) for name, value in (("k_p", k_p),
+                                                                          ("k_i", k_i))]
+    lo, hi = output_range(u_min_v, u_max_v)
     return np.array([gains[0], gains[1], omega, zeta, depth, t, lo, hi])
 
 
@@ -185,8 +159,8 @@ class NotchDesign:
     notch_depth: float = 0.0
 
     def params(self, centre_hz: float, *, sample_time_s: float,
-               u_min_v: float = -_DEFAULT_RANGE_V,
-               u_max_v: float = _DEFAULT_RANGE_V) -> np.ndarray:
+               u_min_v: float = -DEFAULT_RANGE_V,
+               u_max_v: float = DEFAULT_RANGE_V) -> np.ndarray:
         """:func:`notch_params` with this design at ``centre_hz``."""
         return notch_params(centre_hz, k_p=self.k_p, k_i=self.k_i, notch_zeta=self.notch_zeta,
                             notch_depth=self.notch_depth, sample_time_s=sample_time_s,
@@ -205,10 +179,24 @@ SEED001_NF_DESIGN = NotchDesign(k_p=0.0, k_i=20.0, notch_zeta=1.0)
 with the resonance moved to 40 Hz, which leaves only low gains."""
 
 
+def anf_rule(omega_n_rad_s: float, zeta: float, sigma: float, rig: RigContext) -> np.ndarray:
+    """Seed 001, eq. 2 with ``omega_n`` = the estimate; PI and notch width fixed by design."""
+    return SEED001_ANF_DESIGN.params(omega_n_rad_s / (2.0 * math.pi),
+                                     sample_time_s=rig.sample_time_s, u_min_v=rig.dac_min_v,
+                                     u_max_v=rig.dac_max_v)
+
+
+def notch_rule(omega_n_rad_s: float, zeta: float, sigma: float, rig: RigContext) -> np.ndarray:
+    """The fixed notch designed at the given mode (an initial tuning; never a retune)."""
+    return SEED001_NF_DESIGN.params(omega_n_rad_s / (2.0 * math.pi),
+                                    sample_time_s=rig.sample_time_s, u_min_v=rig.dac_min_v,
+                                    u_max_v=rig.dac_max_v)
+
+
 def default_params() -> np.ndarray:
     """The law switched off: no gains (``u`` holds 0) and no notch (depth 1)."""
     return np.array([0.0, 0.0, 2.0 * math.pi * 100.0, 0.5, 1.0, _DEFAULT_SAMPLE_TIME_S,
-                     -_DEFAULT_RANGE_V, _DEFAULT_RANGE_V])
+                     -DEFAULT_RANGE_V, DEFAULT_RANGE_V])
 
 
 @jit
@@ -219,12 +207,11 @@ def step(params, state, r, y):
     b0, b1, b2, a1, a2 = _coefficients(omega, zeta, depth, t)
     e = r - y
     s_prev = state[_INT]
-    s = s_prev + 0.5 * t * (e + state[_ERROR]) if k_i != 0.0 else 0.0
+    s = trapezoid_integral(s_prev, e, state[_ERROR], k_i, t)
     history = b1 * state[_V1] + b2 * state[_V2] - a1 * state[_W1] - a2 * state[_W2]
     v = k_p * e + k_i * s
     w = b0 * v + history
-    push = b0 * k_i * (s - s_prev)
-    if (w > u_hi and push > 0.0) or (w < u_lo and push < 0.0):
+    if pushes_out(w, b0 * k_i * (s - s_prev), u_lo, u_hi):
         s = s_prev
         v = k_p * e + k_i * s
         w = b0 * v + history
@@ -234,11 +221,7 @@ def step(params, state, r, y):
     state[_V1] = v
     state[_W2] = state[_W1]
     state[_W1] = w
-    if w > u_hi:
-        return u_hi
-    if w < u_lo:
-        return u_lo
-    return w
+    return clip(w, u_lo, u_hi)
 
 
 def bumpless(old_params: np.ndarray, new_params: np.ndarray, state: np.ndarray) -> np.ndarray:
@@ -293,19 +276,12 @@ def linear_model(params: np.ndarray, sample_time_s: float):
         is negative.
     """
     k_p, k_i, omega, zeta, depth, t, u_lo, u_hi = (float(p) for p in params)
-    if not math.isclose(t, sample_time_s, rel_tol=1e-9):
-        raise ValueError(f"tuning was made for sample_time_s={t!r}, the rig runs at "
-                         f"{sample_time_s!r}")
-    if not u_lo < u_hi:
-        raise ValueError(f"output range needs u_min_v < u_max_v, got [{u_lo!r}, {u_hi!r}]")
-    _check_filter("notch", omega, zeta, t)
+    check_model_tuning(t, sample_time_s, u_lo, u_hi)
+    check_filter("notch", omega, zeta, t)
     if not depth >= 0.0:
         raise ValueError(f"notch_depth must be >= 0, got {depth!r}")
     b0, b1, b2, a1, a2 = _coefficients(omega, zeta, depth, t)
-    a_s, b_s = np.zeros(STATE_SIZE), np.zeros(2)
-    if k_i != 0.0:
-        a_s[_INT], a_s[_ERROR] = 1.0, 0.5 * t
-        b_s[:] = 0.5 * t, -0.5 * t
+    a_s, b_s = integral_model(k_i, t, STATE_SIZE, _INT, _ERROR)
     a_v = k_i * a_s
     b_v = k_p * np.array([1.0, -1.0]) + k_i * b_s
     a_w = b0 * a_v + np.array([0.0, 0.0, b1, b2, -a1, -a2])
@@ -319,3 +295,18 @@ def linear_model(params: np.ndarray, sample_time_s: float):
     a[_W1], b[_W1] = a_w, b_w
     a[_W2, _W1] = 1.0
     return a, b, a_w.copy(), b_w.copy()
+
+
+def _law(name: str, law_id: int, rule, fixed_reason: str = "") -> ControlLaw:
+    return ControlLaw(name=name, law_id=law_id, param_names=PARAM_NAMES,
+                      param_units=PARAM_UNITS, state_size=STATE_SIZE,
+                      default_params=default_params, step=step, linear_model=linear_model,
+                      tuning_rule=rule, bumpless=bumpless, fixed_reason=fixed_reason)
+
+
+NOTCH_LAW = _law("notch", 2, notch_rule,
+                 fixed_reason="fixed notch: the notch law keeps its designed centre and is not "
+                              "retuned from estimates (scheme anf follows them)")
+"""Seed 001's fixed notch (NF): its rule designs it for a mode, ``decide`` never retunes it."""
+ANF_LAW = _law("anf", 3, anf_rule)
+"""Seed 001's adaptive notch (ANF): the same kernel, its centre retuned from the estimate."""

@@ -2,72 +2,73 @@
 
 Seed 001 compares its adaptive notch with PI plus positive position feedback (Sec. 2.2,
 Fig. 1a; Sec. 5.2, Fig. 9, Table 2): an inner loop feeds the measured position back, positively,
-through a second-order low-pass tuned near the resonance, which adds damping to the mode, and
-an outer PI tracks the reference::
+through a second-order low-pass tuned near the resonance, which damps the mode, and an outer PI
+tracks the reference::
 
     u = (k_p + k_i / s) (r - y) + gamma F(s) y,    F(s) = omega_f**2 / (s**2 + 2 zeta_f omega_f s
                                                                        + omega_f**2)
 
-Around the one-mode stage ``G = sigma**2 / (s**2 + 2 zeta omega_n s + omega_n**2)`` (seed 000,
-eq. 1; seed 001, eq. 1 has ``sigma = omega_n``) the inner loop is stable exactly when
-``gamma G(0) < 1``, i.e. ``gamma < omega_n**2 / sigma**2``, whatever ``omega_f`` and
-``zeta_f``: PPF tolerates a shift of the resonance, which is why the paper finds its gain
-margin still acceptable after 56 -> 40 Hz (Fig. 9).
-
-Discretisation
---------------
-The PI's integral is trapezoidal (``s_k = s_{k-1} + T (e_k + e_{k-1}) / 2``,
-``v_k = k_p e_k + k_i s_k``); ``F`` is the bilinear transform prewarped at ``omega_f``
-(``k = 1 / tan(omega_f T / 2)``, ``D = k**2 + 2 zeta_f k + 1``)::
+Around the one-mode stage of eq. 1 the inner loop is stable exactly when ``gamma G(0) < 1``,
+whatever ``omega_f`` and ``zeta_f``. Per sample: the PI integral is trapezoidal (``pi_common``);
+``F`` is the bilinear transform prewarped at ``omega_f`` (``k = 1 / tan(omega_f T / 2)``,
+``D = k**2 + 2 zeta_f k + 1``)::
 
     b = [1, 2, 1] / D,    a1 = 2 (1 - k**2) / D,    a2 = (k**2 - 2 zeta_f k + 1) / D
 
-run in direct form I on ``y`` (its state is the last two ``y`` and the last two filter outputs
-``f``), so that a retuned filter continues from the same history. ``u_k = v_k + gamma f_k``,
-clipped to the tuning's output range.
-
-Anti-windup and bumpless retuning
----------------------------------
-As ``notch.py``: the integral integrates conditionally (it holds while its increment would push
-an output already beyond a limit further out), and at a swap the filter's history carries over
-while the integral is set so that the new law gives the last unclipped output from the last
-error and filter output, ``k_p' e_{k-1} + k_i' s' + gamma' f_{k-1} = u_{k-1}``: a new
-``gamma`` is absorbed by the integral. Without integral action in the new tuning ``u`` may
-jump.
+run in direct form I on ``y``; ``u_k = v_k + gamma f_k`` clipped to the output range, the
+integral integrating conditionally. At a retune the filter's history carries over and the
+integral is set so that ``k_p' e_{k-1} + k_i' s' + gamma' f_{k-1} = u_{k-1}`` (unclipped).
+``docs/seed001_control.md`` has the readings and the measurements.
 """
 from __future__ import annotations
 
 import dataclasses
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from nanopos_common.checks import positive
 from nanopos_common.jit import jit
 
-from .notch import _check_filter, _finite
+from .contract import ControlLaw
+from .pi_common import (
+    DEFAULT_RANGE_V,
+    check_filter,
+    check_model_tuning,
+    clip,
+    integral_model,
+    output_range,
+    prewarp,
+    pushes_out,
+    trapezoid_integral,
+)
 
-__all__ = ["PARAM_NAMES", "STATE_NAMES", "STATE_SIZE", "PpfDesign", "SEED001_DESIGN",
-           "default_params", "ppf_params", "ppf_coefficients", "step", "bumpless",
-           "linear_model"]
+if TYPE_CHECKING:
+    from .retune import RigContext
+
+__all__ = ["LAW", "PARAM_NAMES", "PARAM_UNITS", "STATE_NAMES", "STATE_SIZE", "PpfDesign",
+           "SEED001_DESIGN", "default_params", "ppf_params", "ppf_coefficients", "step",
+           "bumpless", "linear_model", "tuning_rule"]
 
 PARAM_NAMES = ("k_p", "k_i", "ppf_gain", "ppf_omega_rad_s", "ppf_zeta", "sample_time_s",
                "u_min_v", "u_max_v")
 """``k_p`` (V/V) and ``k_i`` (V/(V s)) of the PI on ``e = r - y``; ``gamma`` (DAC volts per
 sensor volt, positive feedback), ``omega_f`` (rad/s) and ``zeta_f`` of the PPF filter; the
 sample time the kernel integrates with and the output range it clips to."""
+PARAM_UNITS = ("V/V", "V/(V s)", "V/V", "rad/s", "1", "s", "V", "V")
 STATE_NAMES = ("int_error_v_s", "error_v", "y_v", "y_prev_v", "filter_v", "filter_prev_v")
 """``s_{k-1}``, ``e_{k-1}``, ``y_{k-1}``, ``y_{k-2}``, ``f_{k-1}``, ``f_{k-2}``."""
 STATE_SIZE = len(STATE_NAMES)
 
 _INT, _ERROR, _Y1, _Y2, _F1, _F2 = range(STATE_SIZE)
 _DEFAULT_SAMPLE_TIME_S = 1e-4  # the 10 kHz of seed 001, Sec. 5
-_DEFAULT_RANGE_V = 10.0
 
 
 @jit
 def _coefficients(omega_rad_s, zeta, t):
     """``(b0, a1, a2)`` of ``F``, bilinear, prewarped at ``omega_rad_s`` (``b = b0 [1, 2, 1]``)."""
-    k = 1.0 / math.tan(0.5 * omega_rad_s * t)
+    k = prewarp(omega_rad_s, t)
     kk = k * k
     den = kk + 2.0 * zeta * k + 1.0
     return 1.0 / den, 2.0 * (1.0 - kk) / den, (kk - 2.0 * zeta * k + 1.0) / den
@@ -80,8 +81,8 @@ def ppf_coefficients(omega_rad_s: float, zeta: float, sample_time_s: float) -> n
 
 
 def ppf_params(filter_hz: float, *, ppf_zeta: float, ppf_gain: float, k_p: float, k_i: float,
-               sample_time_s: float, u_min_v: float = -_DEFAULT_RANGE_V,
-               u_max_v: float = _DEFAULT_RANGE_V) -> np.ndarray:
+               sample_time_s: float, u_min_v: float = -DEFAULT_RANGE_V,
+               u_max_v: float = DEFAULT_RANGE_V) -> np.ndarray:
     """The kernel's parameter vector from design values.
 
     Parameters
@@ -110,18 +111,13 @@ def ppf_params(filter_hz: float, *, ppf_zeta: float, ppf_gain: float, k_p: float
     ValueError
         On a value out of range (named).
     """
-    t = _finite("sample_time_s", sample_time_s, positive=True)
-    omega = 2.0 * math.pi * _finite("filter_hz", filter_hz, positive=True)
-    zeta = _finite("ppf_zeta", ppf_zeta, positive=True)
-    _check_filter("ppf", omega, zeta, t)
-    values = [_finite(name, value) for name, value in
-              (("ppf_gain", ppf_gain), ("k_p", k_p), ("k_i", k_i))]
-    if min(values) < 0.0:
-        raise ValueError(f"ppf_gain, k_p and k_i must be >= 0, got {values}")
-    lo, hi = _finite("u_min_v", u_min_v), _finite("u_max_v", u_max_v)
-    if not lo < hi:
-        raise ValueError(f"output range must have u_min_v < u_max_v, got [{lo!r}, {hi!r}]")
-    gamma, k_p, k_i = values
+    t = positive("sample_time_s", sample_time_s)
+    omega = 2.0 * math.pi * positive("filter_hz", filter_hz)
+    zeta = positive("ppf_zeta", ppf_zeta)
+    check_filter("ppf", omega, zeta, t)
+    gamma, k_p, k_i = (positive(name, value, allow_zero=True) for name, value in
+                       (("ppf_gain", ppf_gain), ("k_p", k_p), ("k_i", k_i)))
+    lo, hi = output_range(u_min_v, u_max_v)
     return np.array([k_p, k_i, gamma, omega, zeta, t, lo, hi])
 
 
@@ -140,11 +136,11 @@ class PpfDesign:
     frequency_ratio: float = 1.0
 
     def params(self, omega_n_rad_s: float, sigma: float, *, sample_time_s: float,
-               u_min_v: float = -_DEFAULT_RANGE_V,
-               u_max_v: float = _DEFAULT_RANGE_V) -> np.ndarray:
+               u_min_v: float = -DEFAULT_RANGE_V,
+               u_max_v: float = DEFAULT_RANGE_V) -> np.ndarray:
         """:func:`ppf_params` for the mode ``sigma**2 / (s**2 + ... + omega_n**2)``."""
-        omega = _finite("omega_n_rad_s", omega_n_rad_s, positive=True)
-        static_gain = _finite("sigma", sigma, positive=True) ** 2 / omega**2
+        omega = positive("omega_n_rad_s", omega_n_rad_s)
+        static_gain = positive("sigma", sigma) ** 2 / omega**2
         return ppf_params(self.frequency_ratio * omega / (2.0 * math.pi),
                           ppf_zeta=self.ppf_zeta, ppf_gain=self.gain_ratio / static_gain,
                           k_p=self.k_p, k_i=self.k_i, sample_time_s=sample_time_s,
@@ -157,10 +153,16 @@ kept through the change to 40 Hz. Chosen by ``scripts/reproduce_seed001_table2.p
 (``docs/seed001_control.md``)."""
 
 
+def tuning_rule(omega_n_rad_s: float, zeta: float, sigma: float, rig: RigContext) -> np.ndarray:
+    """PPF on the estimated mode (:data:`SEED001_DESIGN`); PI gains fixed by design."""
+    return SEED001_DESIGN.params(omega_n_rad_s, sigma, sample_time_s=rig.sample_time_s,
+                                 u_min_v=rig.dac_min_v, u_max_v=rig.dac_max_v)
+
+
 def default_params() -> np.ndarray:
     """The law switched off: no gains, so ``u`` holds 0."""
     return np.array([0.0, 0.0, 0.0, 2.0 * math.pi * 100.0, 0.5, _DEFAULT_SAMPLE_TIME_S,
-                     -_DEFAULT_RANGE_V, _DEFAULT_RANGE_V])
+                     -DEFAULT_RANGE_V, DEFAULT_RANGE_V])
 
 
 @jit
@@ -173,11 +175,10 @@ def step(params, state, r, y):
     e = r - y
     f = b0 * (y + 2.0 * state[_Y1] + state[_Y2]) - a1 * state[_F1] - a2 * state[_F2]
     s_prev = state[_INT]
-    s = s_prev + 0.5 * t * (e + state[_ERROR]) if k_i != 0.0 else 0.0
+    s = trapezoid_integral(s_prev, e, state[_ERROR], k_i, t)
     feedback = gamma * f
     w = k_p * e + k_i * s + feedback
-    push = k_i * (s - s_prev)
-    if (w > u_hi and push > 0.0) or (w < u_lo and push < 0.0):
+    if pushes_out(w, k_i * (s - s_prev), u_lo, u_hi):
         s = s_prev
         w = k_p * e + k_i * s + feedback
     state[_INT] = s
@@ -186,11 +187,7 @@ def step(params, state, r, y):
     state[_Y1] = y
     state[_F2] = state[_F1]
     state[_F1] = f
-    if w > u_hi:
-        return u_hi
-    if w < u_lo:
-        return u_lo
-    return w
+    return clip(w, u_lo, u_hi)
 
 
 def bumpless(old_params: np.ndarray, new_params: np.ndarray, state: np.ndarray) -> np.ndarray:
@@ -247,19 +244,12 @@ def linear_model(params: np.ndarray, sample_time_s: float):
         the filter is not below the Nyquist frequency or ``zeta_f`` is not positive.
     """
     k_p, k_i, gamma, omega, zeta, t, u_lo, u_hi = (float(p) for p in params)
-    if not math.isclose(t, sample_time_s, rel_tol=1e-9):
-        raise ValueError(f"tuning was made for sample_time_s={t!r}, the rig runs at "
-                         f"{sample_time_s!r}")
-    if not u_lo < u_hi:
-        raise ValueError(f"output range needs u_min_v < u_max_v, got [{u_lo!r}, {u_hi!r}]")
-    _check_filter("ppf", omega, zeta, t)
+    check_model_tuning(t, sample_time_s, u_lo, u_hi)
+    check_filter("ppf", omega, zeta, t)
     b0, a1, a2 = _coefficients(omega, zeta, t)
     a_f = np.array([0.0, 0.0, 2.0 * b0, b0, -a1, -a2])
     b_f = np.array([0.0, b0])
-    a_s, b_s = np.zeros(STATE_SIZE), np.zeros(2)
-    if k_i != 0.0:
-        a_s[_INT], a_s[_ERROR] = 1.0, 0.5 * t
-        b_s[:] = 0.5 * t, -0.5 * t
+    a_s, b_s = integral_model(k_i, t, STATE_SIZE, _INT, _ERROR)
     c = k_i * a_s + gamma * a_f
     d = k_p * np.array([1.0, -1.0]) + k_i * b_s + gamma * b_f
     a = np.zeros((STATE_SIZE, STATE_SIZE))
@@ -271,3 +261,8 @@ def linear_model(params: np.ndarray, sample_time_s: float):
     a[_F1], b[_F1] = a_f, b_f
     a[_F2, _F1] = 1.0
     return a, b, c, d
+
+
+LAW = ControlLaw(name="ppf", law_id=4, param_names=PARAM_NAMES, param_units=PARAM_UNITS,
+                 state_size=STATE_SIZE, default_params=default_params, step=step,
+                 linear_model=linear_model, tuning_rule=tuning_rule, bumpless=bumpless)

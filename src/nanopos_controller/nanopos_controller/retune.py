@@ -5,14 +5,16 @@ pure so that scripts (Fig. 6c, Table III) take the same decisions as the node. A
 accepted only if the estimate is finite and within the configured bounds, the scheme's rule
 gives finite gains, and the loop predicted from the estimate passes ``stability``'s check.
 
-Rules: ``irc`` is eq. 16 of seed 000; ``pi2`` is the Sec. 4 tuning of seed 003 recomputed for
-the estimate and the rig's filters (see :func:`pi2_loop_for`). Seed 001: ``anf`` centres the
-notch of eq. 2 on the estimated resonance, with the PI gains and the notch's width fixed by
-design (``notch.SEED001_ANF_DESIGN``); ``ppf`` tunes the PPF filter to the estimate (``omega_f
-= omega_n``, ``gamma`` a fixed fraction of the inverse static gain ``omega_n**2 / sigma**2``,
-``ppf.SEED001_DESIGN``). ``notch`` is the fixed notch: its rule designs it for the mode it is
-given (``notch.SEED001_NF_DESIGN``, for an initial tuning such as a scenario's ``tune_for``),
-but ``decide`` never retunes it: every estimate is refused with the reason ``fixed notch``.
+Each law's record (``laws.LAWS``) carries its rule; ``RULES`` and ``FIXED_SCHEMES`` are views
+of them. ``irc`` is eq. 16 of seed 000 (``irc.tuning_rule``); ``pi2`` is the Sec. 4 tuning of
+seed 003 recomputed for the estimate and the rig's filters (``pi2_law.pi2_loop_for``). Seed
+001: ``anf`` centres the notch of eq. 2 on the estimated resonance, with the PI gains and the
+notch's width fixed by design (``notch.SEED001_ANF_DESIGN``); ``ppf`` tunes the PPF filter to
+the estimate (``omega_f = omega_n``, ``gamma`` a fixed fraction of the inverse static gain
+``omega_n**2 / sigma**2``, ``ppf.SEED001_DESIGN``). ``notch`` is the fixed notch: its rule
+designs it for the mode it is given (``notch.SEED001_NF_DESIGN``, for an initial tuning such
+as a scenario's ``tune_for``), but ``decide`` never retunes it: every estimate is refused with
+the reason ``fixed notch``. ``open_loop`` has no rule.
 """
 from __future__ import annotations
 
@@ -20,13 +22,13 @@ import dataclasses
 import math
 from typing import Any, Mapping
 
-import numpy as np
-
 from nanopos_common.schema import DEFAULT_SAMPLE_RATE_HZ
 
-from . import conditional_pi2, irc, notch, pi2, ppf
-from .kernels import get_law
+from .laws import LAWS, get_law
+from .pi2_law import PI2_K_II_RATIO, PI2_K_P_RATIO, PI2_SENSOR_CUTOFF_HZ, pi2_loop_for
 from .stability import DEFAULT_MIN_MODULUS_MARGIN, check_closed_loop
+
+# pi2_loop_for and the PI2_* ratios are the pi2 rule's (pi2_law.py), kept importable from here
 
 __all__ = ["RigContext", "EstimateBounds", "Decision", "tuning_rule", "decide", "RULES",
            "FIXED_SCHEMES", "Retuner", "pi2_loop_for", "PI2_K_P_RATIO", "PI2_K_II_RATIO",
@@ -92,152 +94,16 @@ class EstimateBounds:
         return ""
 
 
-def _irc_rule(omega_n_rad_s, zeta, sigma, rig: RigContext) -> np.ndarray:
-    return irc.tune_irc(omega_n_rad_s, zeta, sigma).params(rig.sample_time_s, rig.dac_min_v,
-                                                           rig.dac_max_v)
+RULES = {name: law.tuning_rule for name, law in LAWS.items() if law.tuning_rule is not None}
+"""Scheme -> rule ``(omega_n_rad_s, zeta, sigma, rig) -> parameter vector in the law's order``
+(a view of ``laws.LAWS``)."""
 
-
-PI2_SENSOR_CUTOFF_HZ = 100e3
-"""The sensor of seed 003, eq. (11) (the ADE 6810 probe, Sec. 4.1) that ``k_p*`` refers to."""
-
-_TABLE_1 = (0.0139, 2.0 * math.pi * 781.0, 2.36e6)  # seed 003: zeta, omega0 (rad/s), beta0
-
-PI2_K_P_RATIO = 0.1 / pi2.proportional_gain_limit(*_TABLE_1, PI2_SENSOR_CUTOFF_HZ)
-"""Sec. 4.4's ``k_p = 0.1`` V/µm as a fraction of the Table 1 stage's ``k_p*`` (eq. 12)."""
-
-PI2_K_II_RATIO = 5.7e6 * _TABLE_1[2] / _TABLE_1[1] ** 2 / (2.0 * math.pi * 850.0) ** 2
-"""Sec. 4.4's ``k_ii = 5.7e6`` with the filters at 850 Hz (Fig. 3) as ``k_ii K_d / ω_c²``,
-``K_d = β0/ω0²`` of Table 1: 0.0196, so the double integral's loop gain ``k_ii K_d / ω²`` is 1
-at 0.14 ``ω_c``."""
-
-_MARGIN_SCAN = np.logspace(-2.0, 3.0, 31)  # k_i / k_i*, steps of 47 %
-
-
-def _integral_gain_margin(loop: pi2.Pi2Loop) -> float:
-    """Sec. 4.4's integral margin at ``loop.cutoff_hz``: ``pi2.integral_gain_margin`` on a
-    31-point scan of 1e-2 to 1e3 times ``k_i*`` (its 321 points take 30 ms, most of the
-    rule's budget), the first stable-to-unstable step refined by Brent; 0 or inf as there."""
-    k_i_star = pi2.integral_gain_limit(loop.zeta, loop.omega0_rad_s, loop.beta0)
-
-    def abscissa(k_i):
-        return pi2.spectral_abscissa_rad_s(dataclasses.replace(loop, k_i=float(k_i)))
-
-    previous = 0.0
-    for k_i in k_i_star * _MARGIN_SCAN:
-        if abscissa(k_i) >= 0.0:
-            if previous == 0.0:
-                return 0.0
-            import scipy.optimize  # here: the launcher validates scenarios without it
-
-            return scipy.optimize.brentq(abscissa, previous, k_i, xtol=1e-12, rtol=1e-12)
-        previous = k_i
-    return math.inf
-
-
-def pi2_loop_for(omega_n_rad_s: float, zeta: float, sigma: float, *, cutoff_hz: float | None,
-                 sample_time_s: float) -> pi2.Pi2Loop:
-    """The seed 003 Sec. 4 PI² tuning for a one-mode estimate and given Butterworth filters.
-
-    With ``β0 = sigma**2`` (eq. 1; DAC volts to ADC volts, so the gains act on ADC volts)
-    and ``K_d = β0 / ω0²``:
-
-    * ``k_p = PI2_K_P_RATIO · k_p*``, ``k_p*`` of eq. (12) for the sensor of Sec. 4.1;
-    * ``k_ii = PI2_K_II_RATIO · ω_c² / K_d``, tied to the filters rather than to ``k_i*``
-      (eq. 13, ``∝ ζ``): with the filters near the mode they, not the stage's damping, set
-      the loop, and the eq. (14) optimum ``k_i`` is the same for any ``ζ`` (7.55-7.58
-      Table 1 ``k_i*`` for ``ζ`` from 0.005 to 0.028, ``docs/conditional_pi2.md``);
-    * ``k_i`` the eq. (14) argmin along ``k_i`` at that ``k_ii`` (one row of Fig. 3) over
-      ``(0, k_i margin]``, the margin of the PI loop ``(k_p, k_i)`` at the cut-off
-      (Sec. 4.4): 7.57 ``k_i*`` on Table 1 with the filters at 849.8 Hz (the paper's
-      hand-picked 8.4 is not the argmin, ``docs/pi2.md``).
-
-    On Table 1 this is the paper's ``k_p = 0.1`` and, at 850 Hz, ``k_ii = 5.7e6``; every gain
-    scales with ``1 / K_d`` when the stage's gain changes.
-
-    Parameters
-    ----------
-    omega_n_rad_s, zeta, sigma : float
-        The estimate (seed 000, eq. 1): ``ω0``, ``ζ``, ``σ`` with ``β0 = σ²``.
-    cutoff_hz : float or None
-        The cut-off of both filters (Table 2); ``None`` takes the Sec. 4.4 optimum for the
-        PI loop ``(k_p, k_i*)``, searched up to the Nyquist frequency (about 20 ms more).
-    sample_time_s : float
-        Sets the Nyquist frequency, the upper end of the eq. (14) grid.
-
-    Returns
-    -------
-    pi2.Pi2Loop
-
-    Raises
-    ------
-    ValueError
-        If the estimate is not a valid stage (``pi2.Pi2Loop``), the PI loop has no finite
-        integral margin, or no ``k_i`` in it gives a stable PI² loop.
-    """
-    beta0 = sigma * sigma
-    k_d = beta0 / omega_n_rad_s**2
-    k_i_star = pi2.integral_gain_limit(zeta, omega_n_rad_s, beta0)
-    k_p = PI2_K_P_RATIO * pi2.proportional_gain_limit(zeta, omega_n_rad_s, beta0,
-                                                      PI2_SENSOR_CUTOFF_HZ)
-    nyquist_hz = 0.5 / sample_time_s
-    pi_loop = pi2.Pi2Loop(zeta, omega_n_rad_s, beta0, cutoff_hz or nyquist_hz, k_p, k_i_star)
-    if cutoff_hz is None:
-        best_hz, _ = pi2.optimal_cutoff_hz(pi_loop, max_cutoff_hz=nyquist_hz)
-        pi_loop = dataclasses.replace(pi_loop, cutoff_hz=best_hz)
-    k_i_margin = _integral_gain_margin(pi_loop)
-    if not 0.0 < k_i_margin < math.inf:
-        raise ValueError(f"the PI loop at {pi_loop.cutoff_hz:.1f} Hz has no finite integral "
-                         f"margin ({k_i_margin!r})")
-    cutoff_rad_s = 2.0 * math.pi * pi_loop.cutoff_hz
-    row = dataclasses.replace(pi_loop, k_ii=PI2_K_II_RATIO * cutoff_rad_s**2 / k_d)
-    k_i = pi2.optimal_integral_gain(row, k_i_max=k_i_margin,
-                                    frequency_hz=pi2.objective_frequencies_hz(nyquist_hz))
-    return dataclasses.replace(row, k_i=k_i)
-
-
-def _pi2_rule(omega_n_rad_s, zeta, sigma, rig: RigContext) -> np.ndarray:
-    """The ``pi2`` tuning for the rig's filters (the Sec. 4.4 optimum where it has none)."""
-    rc_hz, aa_hz = rig.reconstruction_cutoff_hz, rig.anti_aliasing_cutoff_hz
-    if not math.isclose(rc_hz, aa_hz, rel_tol=1e-9):
-        raise ValueError(f"pi2 needs equal reconstruction and anti-aliasing cut-offs (seed 003, "
-                         f"Sec. 2.2), got {rc_hz:g} and {aa_hz:g} Hz")
-    loop = pi2_loop_for(omega_n_rad_s, zeta, sigma, cutoff_hz=rc_hz or None,
-                        sample_time_s=rig.sample_time_s)
-    return conditional_pi2.params_from_loop(loop, sample_time_s=rig.sample_time_s,
-                                            u_min_v=rig.dac_min_v, u_max_v=rig.dac_max_v,
-                                            beta_k_v=rig.beta_k_v)
-
-
-def _anf_rule(omega_n_rad_s, zeta, sigma, rig: RigContext) -> np.ndarray:
-    """Seed 001, eq. 2 with ``omega_n`` = the estimate; PI and notch width fixed by design."""
-    return notch.SEED001_ANF_DESIGN.params(omega_n_rad_s / (2.0 * math.pi),
-                                           sample_time_s=rig.sample_time_s,
-                                           u_min_v=rig.dac_min_v, u_max_v=rig.dac_max_v)
-
-
-def _notch_rule(omega_n_rad_s, zeta, sigma, rig: RigContext) -> np.ndarray:
-    """The fixed notch designed at the given mode (an initial tuning; never a retune)."""
-    return notch.SEED001_NF_DESIGN.params(omega_n_rad_s / (2.0 * math.pi),
-                                          sample_time_s=rig.sample_time_s,
-                                          u_min_v=rig.dac_min_v, u_max_v=rig.dac_max_v)
-
-
-def _ppf_rule(omega_n_rad_s, zeta, sigma, rig: RigContext) -> np.ndarray:
-    """PPF on the estimated mode (``ppf.PpfDesign``); PI gains fixed by design."""
-    return ppf.SEED001_DESIGN.params(omega_n_rad_s, sigma, sample_time_s=rig.sample_time_s,
-                                     u_min_v=rig.dac_min_v, u_max_v=rig.dac_max_v)
-
-
-# scheme -> rule(omega_n_rad_s, zeta, sigma, rig) -> parameter vector in the law's order
-RULES = {"irc": _irc_rule, "pi2": _pi2_rule, "anf": _anf_rule, "notch": _notch_rule,
-         "ppf": _ppf_rule}
-
-FIXED_SCHEMES = {"notch": "fixed notch: the notch law keeps its designed centre and is not "
-                          "retuned from estimates (scheme anf follows them)"}
+FIXED_SCHEMES = {name: law.fixed_reason for name, law in LAWS.items() if law.fixed_reason}
 """Schemes whose rule gives an initial tuning only: ``decide`` refuses to retune them."""
 
 
 def tuning_rule(scheme: str):
+    """The rule of ``scheme``; ``ValueError`` naming the schemes that have one otherwise."""
     try:
         return RULES[scheme]
     except KeyError:

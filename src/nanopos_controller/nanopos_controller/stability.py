@@ -6,34 +6,27 @@ and the DAQ filters, discretised exactly for the zero-order-held DAC at the rig'
 (``nanopos_plant.chain.discretise_chain``: DAC -> W_rc -> gain -> stage -> sensor -> W_aa;
 the ADC reading ``y_k`` does not depend on ``u_k``, so the loop has no algebraic part).
 
-A law plugs in by adding one entry to ``CONTROLLER_MODELS``: its scheme name mapped to a
-function ``(params, sample_time_s) -> (A_c, B_c, C_c, D_c)`` with the law's state ``x_k`` and
-inputs ``[r_k, y_k]``::
+Each law's record (``laws.LAWS``) carries its ``linear_model``, a function
+``(params, sample_time_s) -> (A_c, B_c, C_c, D_c)`` with the law's state ``x_k`` and inputs
+``[r_k, y_k]``::
 
     x_{k+1} = A_c x_k + B_c [r_k, y_k],     u_k = C_c x_k + D_c [r_k, y_k]
 
-The function raises ``ValueError`` with a reason when the tuning cannot run at that sample time.
+that raises ``ValueError`` with a reason when the tuning cannot run at that sample time;
+``CONTROLLER_MODELS`` is the view of them by scheme. :func:`closed_loop` closes one around the
+stage and the DAQ chain.
 
-The margin (the reading settled here)
--------------------------------------
+The margin
+----------
 A tuning is accepted when the predicted closed loop is stable (spectral radius of its discrete
-state matrix below 1) *and* its modulus margin is at least ``min_modulus_margin``. With the
+state matrix below 1) *and* its modulus margin is at least ``min_modulus_margin``: with the
 loop broken at the actuator, ``L(z) = -K_y(z) P(z)`` (``K_y`` the law from ``y`` to ``u``,
-``P`` the chain from ``u`` to ``y``), the modulus margin is the smallest distance of the
-Nyquist curve from -1, ``s_m = min |1 + L(e^{j theta})| = 1 / ||S||_inf``, over
-``0 < theta <= pi``. It bounds both classical margins: the loop gain may rise by
-``1 / (1 - s_m)`` and the phase may lag by ``2 asin(s_m / 2)`` before instability.
+``P`` the chain from ``u`` to ``y``),
 
-The default ``min_modulus_margin = 0.1`` (``||S||_inf <= 20 dB``; gain margin >= 0.9 dB,
-phase margin >= 5.7 deg) is set against what eq. 16 itself delivers. Its loop, normalised by
-``omega_n``, depends on ``zeta`` and ``omega_n T`` only; at the rig's rates it has ``s_m`` of
-0.18-0.19 for the modes of Table I (0.18 at ``zeta = 0.001``, 0.27 at ``zeta = 0.1``) and an
-upward gain margin of only 2.0 dB, so the classical ``s_m >= 0.5`` or 6 dB would refuse every
-eq.-16 tuning. Half of the design's own margin covers the estimator's errors (seed 000,
-Table II: ``omega_n`` and ``sigma`` within 3 %; an eq.-16 tuning from an estimate 3 % off in
-either still has ``s_m >= 0.13`` on the true four-mode X axis) and refuses a tuning whose
-predicted loop has lost more than half of it: the X-axis tuning is refused once ``f1`` has
-dropped below about 570 Hz, while its loop becomes unstable near 460 Hz.
+    s_m = min over 0 < theta <= pi of |1 + L(e^{j theta})| = 1 / ||S||_inf
+
+The default 0.1 is half of what eq. 16 of seed 000 itself delivers (0.18-0.19 for the modes of
+Table I); ``docs/irc.md`` has the reading, what it bounds and the measured verdicts.
 
 Inputs about what is checked (scheme, tuning, estimate) that are invalid give a refusal with a
 reason; invalid settings of the check itself (sample time, filter cut-offs, margin) raise
@@ -43,39 +36,27 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Callable
 
 import numpy as np
 
+from nanopos_common.checks import positive
 from nanopos_common.jit import jit
 from nanopos_plant.chain import discretise_chain
 from nanopos_plant.daq import DaqChain
 from nanopos_plant.modal import ModalPlant
 
-from . import conditional_pi2, irc, notch, ppf
-from .kernels import get_law
+from .contract import LinearModel
+from .laws import LAWS, get_law
 
 __all__ = ["ControllerModel", "CONTROLLER_MODELS", "DEFAULT_MIN_MODULUS_MARGIN",
-           "StabilityVerdict", "check_closed_loop", "check_plant_loop", "warm_up"]
+           "StabilityVerdict", "ClosedLoop", "closed_loop", "check_closed_loop",
+           "check_plant_loop", "warm_up"]
 
-ControllerModel = Callable[[np.ndarray, float],
-                           tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
+ControllerModel = LinearModel
 
-
-def _open_loop_model(params: np.ndarray, sample_time_s: float):
-    """``u = k_ff r``: no state, no feedback."""
-    return np.zeros((0, 0)), np.zeros((0, 2)), np.zeros(0), np.array([float(params[0]), 0.0])
-
-
-CONTROLLER_MODELS: dict[str, ControllerModel] = {
-    "open_loop": _open_loop_model,
-    "irc": irc.linear_model,
-    "pi2": conditional_pi2.linear_model,
-    "notch": notch.linear_model,
-    "anf": notch.linear_model,
-    "ppf": ppf.linear_model,
-}
-"""Scheme name -> discrete linear model of its kernel (see the module docstring)."""
+CONTROLLER_MODELS: dict[str, ControllerModel] = {name: law.linear_model
+                                                 for name, law in LAWS.items()}
+"""Scheme name -> discrete linear model of its kernel (a view of ``laws.LAWS``)."""
 
 DEFAULT_MIN_MODULUS_MARGIN = 0.1
 """Smallest accepted ``min |1 + L|`` (see the module docstring for the reading)."""
@@ -113,10 +94,8 @@ def _refused(reason: str) -> StabilityVerdict:
 
 
 def _check_settings(sample_time_s: float, min_modulus_margin: float) -> None:
-    if not (isinstance(sample_time_s, float) and math.isfinite(sample_time_s)
-            and sample_time_s > 0.0):
-        raise ValueError(f"sample_time_s must be a finite float > 0, got {sample_time_s!r}")
-    if not (math.isfinite(min_modulus_margin) and 0.0 <= min_modulus_margin <= 1.0):
+    positive("sample_time_s", sample_time_s)
+    if positive("min_modulus_margin", min_modulus_margin, allow_zero=True) > 1.0:
         raise ValueError(f"min_modulus_margin must be in [0, 1], got {min_modulus_margin!r}")
 
 
@@ -163,8 +142,7 @@ def _modal_response(z, poles, residues, offset):
 @jit
 def _modal_return_difference(theta, law_poles, law_residues, law_offset, plant_poles,
                              plant_residues, plant_offset):
-    """``|1 - K_y(e^{j theta}) P(e^{j theta})|`` at each ``theta``, both in modal form:
-    compiled, as numpy's temporaries over the ~4500-point grid cost 0.5 ms per response
+    """``|1 - K_y(e^{j theta}) P(e^{j theta})|`` at each ``theta``, both in modal form; compiled
     (docs/performance.md)."""
     out = np.empty(theta.size)
     for k in range(theta.size):
@@ -227,6 +205,65 @@ def _frequency_grid(poles: np.ndarray) -> np.ndarray:
     return np.unique(theta[(theta > 0.0) & (theta <= np.pi)])
 
 
+@dataclasses.dataclass(frozen=True)
+class ClosedLoop:
+    """The rig's discrete loop from the reference to the ADC reading, state ``[x, x_c]`` (the
+    chain's, then the law's)::
+
+        [x, x_c]_{k+1} = a [x, x_c]_k + b r_k,        y_k = c [x, x_c]_k
+    """
+
+    a: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+
+
+def _close(chain, a_c, b_c, c_c, d_c) -> ClosedLoop:
+    """The law ``(a_c, b_c, c_c, d_c)`` closed around the discretised ``chain``
+    (``y_k = c x_k`` does not depend on ``u_k``, so there is no algebraic loop)."""
+    a, b_u, c = chain.a, chain.b_u[:, None], chain.c[None, :]
+    n, n_c = a.shape[0], a_c.shape[0]
+    a_cl = np.zeros((n + n_c, n + n_c))
+    a_cl[:n, :n] = a + d_c[1] * b_u @ c
+    a_cl[:n, n:] = b_u @ c_c[None, :]
+    a_cl[n:, :n] = b_c[:, 1:2] @ c
+    a_cl[n:, n:] = a_c
+    return ClosedLoop(a_cl, np.concatenate([chain.b_u * d_c[0], b_c[:, 0]]),
+                      np.concatenate([chain.c, np.zeros(n_c)]))
+
+
+def closed_loop(scheme: str, params, plant: ModalPlant, daq: DaqChain, *,
+                sample_time_s: float) -> ClosedLoop:
+    """The discrete loop the rig runs with law ``scheme`` at ``params`` around ``plant`` and
+    ``daq`` (exact ZOH chain, the law's linear model), valid while nothing saturates.
+
+    Parameters
+    ----------
+    scheme, params
+        The law and its parameter vector.
+    plant, daq
+        The stage and DAQ chain (converter ranges and quantisation do not enter).
+    sample_time_s
+        The rig's sample time.
+
+    Returns
+    -------
+    ClosedLoop
+        ``(a, b, c)`` from ``r_k`` to ``y_k``; ``a``'s eigenvalues are the loop's poles that
+        :func:`check_plant_loop` checks.
+
+    Raises
+    ------
+    ValueError
+        For an unknown scheme, an invalid sample time, or a tuning the law's linear model
+        refuses (the reason).
+    """
+    positive("sample_time_s", sample_time_s)
+    daq.check_sample_time(sample_time_s)
+    model = get_law(scheme).linear_model(np.asarray(params, dtype=float), sample_time_s)
+    return _close(discretise_chain(plant, daq, sample_time_s), *model)
+
+
 def check_plant_loop(scheme: str, params, plant: ModalPlant, daq: DaqChain, *,
                      sample_time_s: float,
                      min_modulus_margin: float = DEFAULT_MIN_MODULUS_MARGIN) -> StabilityVerdict:
@@ -235,7 +272,7 @@ def check_plant_loop(scheme: str, params, plant: ModalPlant, daq: DaqChain, *,
     Parameters
     ----------
     scheme
-        A law of ``kernels.LAWS`` with an entry in ``CONTROLLER_MODELS``.
+        A law of ``laws.LAWS``.
     params
         The law's parameter vector, in the order of its ``param_names``.
     plant, daq
@@ -271,14 +308,8 @@ def check_plant_loop(scheme: str, params, plant: ModalPlant, daq: DaqChain, *,
         return _refused(f"tuning for {scheme} refused: {err}")
 
     chain = discretise_chain(plant, daq, sample_time_s)
-    a, b_u, c = chain.a, chain.b_u[:, None], chain.c[None, :]
-    n, n_c = a.shape[0], a_c.shape[0]
-    a_cl = np.zeros((n + n_c, n + n_c))
-    a_cl[:n, :n] = a + d_c[1] * b_u @ c
-    a_cl[:n, n:] = b_u @ c_c[None, :]
-    a_cl[n:, :n] = b_c[:, 1:2] @ c
-    a_cl[n:, n:] = a_c
-    closed_poles = np.linalg.eigvals(a_cl)
+    a = chain.a
+    closed_poles = np.linalg.eigvals(_close(chain, a_c, b_c, c_c, d_c).a)
     spectral_radius = float(np.max(np.abs(closed_poles)))
     if not spectral_radius < 1.0:
         worst = closed_poles[np.argmax(np.abs(closed_poles))]

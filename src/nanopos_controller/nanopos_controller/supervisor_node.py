@@ -13,6 +13,7 @@ from rclpy.node import Node
 
 from nanopos_common.acks import wait_for_acks
 from nanopos_common.entry import run_node
+from nanopos_common.estimation_methods import identification_by_forgetting_factor
 from nanopos_common.matching import serve_endpoints_matched
 from nanopos_common.params import declare_schema
 from nanopos_common.qos import BLOCKS, EVENTS, LATCHED
@@ -61,7 +62,8 @@ class Supervisor(Node):
             if estimate is not None:
                 self.poedm.observe_estimate(estimate.converged, estimate.omega_n_rad_s,
                                             estimate.forgetting_factor,
-                                            has_forgetting=estimate.method == "vff_rls")
+                                            has_forgetting=identification_by_forgetting_factor(
+                                                estimate.method))
             end_s = (block.first_sample + len(block.sensor_v)) * block.sample_time_s
             decision = self.poedm.decide(end_s)
             msg = SupervisorMode(block=block.block, mode=decision.mode,

@@ -1,118 +1,58 @@
 """Algebraic estimator of one lightly damped mode with EWMA/EWMSTD re-initiation (seed 000).
 
 The model is seed 000, eq. 1: ``y'' + 2 zeta omega_n y' + omega_n**2 y = sigma**2 u``. Inside an
-estimation window that starts at ``t = 0`` the time-varying filters of eq. 7 turn it into the
-linear relation of eq. 6, ``q = A beta + B xi + C eta`` with ``A, B, C`` of eq. 8; the
-least-squares integrals of eq. 10 are accumulated from the window start and solved at every
-sample, eq. 11 gives ``sigma, zeta, omega_n``, and the EWMA/EWMSTD criterion of eqs. 12-14
-decides when the window has converged (eq. 15) or, after ``reset_time_s`` (T_r), that it has
-not. The estimator then re-initiates: a new window starts at the current sample.
+estimation window that starts at ``t = 0``, the filters of eq. 7 (here in closed form from the
+running moments ``M_p = int_0^t tau**p y dtau`` and ``U_p`` of ``u``)
 
-Readings of the paper settled here
-----------------------------------
-* Eq. 4 reads ``s**-2 d2U/ds2`` on the left (the printed ``dU/ds`` is a typo); eq. 5 and eq. 7
-  are consistent with that reading.
-* The filters of eq. 7 are evaluated in closed form. With the running moments
-  ``M_p(t) = int_0^t tau**p y dtau`` and ``U_p`` likewise for ``u``, Cauchy's formula for
-  repeated integration gives ``q = t U_2 - U_3``, ``beta = 2 t M_0 - 6 M_1 + t**2 y``,
-  ``xi = 3 M_2 - 2 t M_1`` and ``eta = t M_2 - M_3``: the same signals as the integrator
-  chains of eq. 7 with zero initial states, accumulated recursively sample by sample.
-* ``integration_order`` generalises the ``s**-2`` of eq. 4 to ``s**-nu``. The paper's value is
-  2; ``nu = 3`` (the default) integrates every term of eq. 6 once more, which lowers the weight
-  of the unmodelled higher modes (mode 4 of the X axis is 3.2 times faster than mode 1) in the
-  fit and makes windows that start in mid-oscillation converge sooner.
-* Integration rule. ``"trapezoidal"`` integrates the moments of ``y`` by the trapezoidal rule;
-  its error falls with the square of the sample time and at 30 kHz biases zeta by tens of
-  percent. ``"adams_moulton"`` (the default) uses the 3-step Adams-Moulton rule (order 4), from
-  samples before the window start where they exist, starting with the trapezoidal and 2-step
-  rules after a gap in the data.
-* Input hold. The rig drives the stage through a zero-order hold, so ``"zero_order"`` (the
-  default) integrates the moments of ``u`` exactly for a piecewise-constant input;
-  ``"linear"`` applies the trapezoidal rule to the samples of ``u``, which delays the input by
-  half a sample against the output.
-* The integrals of eq. 10 use the trapezoidal rule in every variant. Their rule only weights
-  the equation error over the window; it does not bias the solution when eq. 6 holds.
-* Time is measured in samples inside the filters and the fit (``A`` then carries a factor
-  ``1 / T_s**2`` and ``B`` a factor ``1 / T_s``), which keeps the 3 x 3 system well scaled.
-* Eq. 11 is evaluated with the signed square root ``r(x) = sign(x) sqrt(|x|)``:
-  ``sigma = 1 / r(A)``, ``omega_n = r(C / A)``, ``zeta = B / (2 r(A C))``. Where the
-  least-squares solution is non-physical (``A <= 0`` or ``C / A <= 0``) the EWMAs of eq. 12 then
-  see negative values instead of complex ones, so that the conditions ``Z_sigma > 0`` and
-  ``Z_zeta > 0`` of eq. 14 carry meaning; eq. 14 also requires ``Z_omega_n > 0``, which the
-  printed ``omega_n = sqrt(C / A)`` takes for granted.
-* The EWMAs start (``i = 1``) at the first sample of a window whose 3 x 3 system is solvable
-  (the third sample after the window start). They are initialised as printed,
-  ``Z(1) = X(1)`` and ``S(1) = X(1)``; eq. 13 uses ``Z(i)`` of the same sample. With
-  ``S(1) = X(1)`` the ratio ``S / |Z|`` cannot fall faster than ``(1 - lambda_2)**((i - 1)/2)``,
-  so ``ewmstd_weight`` and ``tolerance`` set a minimum operation time.
-* The operation time is the window time ``n T_s`` of the accepting sample (``n = 0`` at the
-  window start); ``time_s`` counts from the first sample fed to the estimator.
+    ``q = t U_2 - U_3``, ``beta = 2 t M_0 - 6 M_1 + t**2 y``, ``xi = 3 M_2 - 2 t M_1``,
+    ``eta = t M_2 - M_3``
 
-Departures from the paper (``variant="refined"``, the default)
------------------------------------------------------------------
-* Integration order 3, the Adams-Moulton rule and the zero-order input hold (above).
-* A converged window must contain the resonance and be explained by it. When eq. 14 holds,
-  two ratios of the fitted eq. 6 are checked and the window is refused (the estimator
-  re-initiates at once) if either fails:
+turn it into the linear relation of eq. 6, ``q = A beta + B xi + C eta`` (``A, B, C`` of
+eq. 8). The least-squares integrals of eq. 10 are accumulated from the window start and solved
+at every sample; eq. 11 (with signed roots ``r(x) = sign(x) sqrt|x|``) gives
+``sigma = 1 / r(A)``, ``omega_n = r(C / A)``, ``zeta = B / (2 r(A C))``. The EWMA and EWMSTD
+of eqs. 12-13 feed the criterion of eq. 14, ``S_omega_n / |Z_omega_n| <= delta`` with
+``Z_omega_n, Z_sigma, Z_zeta > 0``; a window that meets it reports its ``Z`` values (eq. 15),
+one that has not after ``reset_time_s`` (T_r) is abandoned, and either way a new window starts
+at the current sample. ``integration_order = nu`` generalises the ``s**-2`` of eq. 4 to
+``s**-nu``.
 
-  - ``excitation``: RMS of the inertial term ``A beta`` over RMS of the input term ``q``, at
-    least ``min_excitation``. A constant or ramp in ``y`` contributes nothing to ``beta``; a
-    window that sees only a static response and a trace of a fast mode (noiseless data long
-    after a step, where mode 4 alone still rings and fits eq. 1 exactly) has a ratio near
-    1e-7, a window with mode-1 ringing on a 35 Hz triangle one above 3e-3.
-  - ``misfit``: RMS equation error of eq. 9 at the solution over RMS of ``A beta``, at most
-    ``max_misfit``. On the X axis after a step this refuses every window from about 35 ms on,
-    when the mode-1 ringing has decayed and mode 4 (barely damped, and weighted by
-    ``omega**2`` in ``beta``) and the noise carry a large share of the inertial term.
+``variant="paper"`` is the method as printed; ``"refined"`` (the default) adds our departures
+(integration order 3, Adams-Moulton rule, zero-order input hold, zeta tolerance, excitation
+and misfit checks on a converged window, other criterion constants); ``"fast"`` swaps eq. 14's
+EWMA for the moving window of the paper's ref. [17] (``convergence="moving_window"``: ``Z``
+and ``S`` the mean and standard deviation of the last ``window_samples`` estimates of eq. 11).
+Every setting can be overridden on its own.
 
-  Without them the estimator "converges" on mode 4 or on noise when nothing excites the
-  resonance. Refusing at once, rather than letting the window run on, matters: a long window
-  dilutes its error below any threshold and then passes with a biased estimate.
-* ``zeta_tolerance``: eq. 14 also requires ``S_zeta / Z_zeta`` (eqs. 12-13 on zeta) to be
-  small. A window whose omega_n has settled while zeta still swings is still being pulled by
-  the higher modes; this removes most estimates off by more than 1 % on a triangle.
-* Criterion constants ``lambda_1 = 0.2``, ``lambda_2 = 0.35``, ``delta = 2e-3``. While the
-  running estimate drifts by ``r`` per sample, ``Z`` lags it by ``r (1 - lambda_1) / lambda_1``,
-  so eq. 14 admits a drift of up to ``delta lambda_1 / (1 - lambda_1)`` per sample (0.05 %,
-  1.5 % per ms, here); a larger ``lambda_1`` lets windows pass at a turning point of the slow
-  swing the higher modes impose on the estimate (on a noiseless triangle, omega_n off by up to
-  3.7 % with ``lambda_1 = 0.3``). The floor of ``S(1) = X(1)`` is the 30th EWMA update, 32
-  samples or 1.07 ms at 30 kHz (one period of the 716 Hz mode is 1.40 ms).
-
-``variant="paper"`` selects the method as printed: order 2, trapezoidal rule, linear input, no
-zeta, excitation or misfit check, and ``lambda_1 = lambda_2 = 0.5``, ``delta = 1e-3``. The
-paper does not print its constants; these put the floor of ``S(1) = X(1)`` at the 21st EWMA
-update, the 21 samples of the 1.05 ms minimum in its Table II at a 50 us sample time. Every
-setting can be overridden on its own, so each departure can be measured separately.
-
-The moving-window criterion (``convergence="moving_window"``)
---------------------------------------------------------------
-Seed 000 compares eq. 14 (Fig. 4) with the criterion of its ref. [17], which it calls the most
-efficient of the earlier ones. Read here as: eq. 14 with ``Z`` the mean and ``S`` the population
-standard deviation (``ddof = 0``) of the last ``W = window_samples`` raw estimates of eq. 11,
-held per parameter in a circular buffer (slot ``(i - 1) mod W`` for the i-th estimate of the
-window) and computed two-pass; tested only once the buffer is full (``i >= W``); an accepted
-window reports the buffer means (eq. 15). The zeta check uses the same window on zeta; the
-filters, least squares and refusal checks are shared, so both criteria see the same estimates.
-The EWMA keeps 2 numbers per parameter, the window 3 W in all: the paper's "less memory".
-
-``variant="fast"`` is the refined method with this criterion, ``W = 11``, ``delta = 3.5e-3``
-and no zeta tolerance: the most accurate setting of the sweep in
-``scripts/reproduce_seed000_pareto.py`` whose mean operation time on the 60 dB step is within
-one period of the 716 Hz mode (docs/algebraic_estimator.md gives its figures and its price:
-zeta and the triangle's worst case are several times worse than the default's).
+The readings of the paper settled here, the departures and why, the moving-window reading and
+the measured figures: docs/algebraic_estimator.md.
 """
 from __future__ import annotations
 
 import dataclasses
 import math
 
-import numba
 import numpy as np
+
+from nanopos_common.checks import positive
+
+from .bookkeeping import (
+    ACCEPTED,
+    INVALID,
+    NON_FINITE,
+    OWN_CAUSES,
+    RestartBookkeeping,
+    block_arrays,
+    cause_table,
+    count_restart,
+    kernel,
+    next_sample,
+    starts_invalid_run,
+)
 
 __all__ = ["AlgebraicSettings", "AlgebraicEstimator", "ConvergenceTrace", "Estimate",
            "RunningValues", "convergence_trace", "estimate_parameters", "make_settings",
-           "VARIANTS", "MAX_WINDOW_SAMPLES"]
+           "VARIANTS", "CONVERGENCE_RULES", "MAX_WINDOW_SAMPLES"]
 
 # --- per-sample kernel --------------------------------------------------------------------
 # Float state layout.
@@ -133,20 +73,14 @@ _LAST_MISFIT = 31    # misfit and excitation of the last refused window
 _LAST_EXCITATION = 32
 _N_FLOAT_STATE = 33
 
-# Integer state layout.
+# The estimator's own slots of the integer state (the others: bookkeeping.py).
 _N = 0               # sample index inside the window (-1: no window, the next sample opens one)
 _HISTORY = 1         # number of valid previous samples (0..3)
 _COUNT = 2           # number of EWMA updates in this window (i of eq. 12)
-_INVALID = 3         # 1 while the input is non-finite
-_SAMPLE = 4          # index of the next sample since the start of the data
-_LAST_CAUSE = 5      # cause of the last re-initiation other than an accepted estimate
-_LAST_SAMPLE = 6     # sample index of that re-initiation
-_COUNTS = 7          # re-initiations by cause (one slot per cause)
-_N_INT_STATE = 13
 
-# Causes of a re-initiation (indices into the counts).
-_ACCEPTED, _TIMEOUT, _UNEXCITED, _MISFIT, _NON_FINITE, _REQUESTED = range(6)
-_CAUSE_NAMES = ("accepted", "timeout", "unexcited", "misfit", "non_finite", "requested")
+# Its own causes of a re-initiation.
+_TIMEOUT, _UNEXCITED, _MISFIT = OWN_CAUSES
+_CAUSES = cause_table("timeout", "unexcited", "misfit")
 
 # Columns of an accepted estimate in the kernel's output.
 (_OUT_SAMPLE, _OUT_OMEGA, _OUT_SIGMA, _OUT_ZETA, _OUT_N, _OUT_RATIO, _OUT_MISFIT,
@@ -155,7 +89,7 @@ _N_OUT = 8
 _N_TRACE = 6         # columns of the per-sample trace (see _estimate_block)
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def _repeated_integral(moments, order, power, t, current):
     """``int^order (t**power x)`` at window time ``t`` from the moments of ``x``.
 
@@ -178,7 +112,7 @@ def _repeated_integral(moments, order, power, t, current):
     return total / factorial
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def _integrate_moments(state, uk, yk, t, history, adams_moulton, zero_order, order):
     """Advance the moments of ``y`` and ``u`` from window time ``t - 1`` to ``t`` (samples)."""
     if adams_moulton and history >= 3:
@@ -210,7 +144,7 @@ def _integrate_moments(state, uk, yk, t, history, adams_moulton, zero_order, ord
         power_before *= t - 1.0
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def _solve_normal_equations(p11, p12, p13, p22, p23, p33, r1, r2, r3):
     """``(solvable, A, B, C)`` of eq. 10, scaled to a unit diagonal and solved by cofactors."""
     if not (p11 > 0.0 and p22 > 0.0 and p33 > 0.0):
@@ -240,12 +174,12 @@ def _solve_normal_equations(p11, p12, p13, p22, p23, p33, r1, r2, r3):
     return solvable, a, b, c
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def _signed_root(x):
     return math.copysign(math.sqrt(abs(x)), x)
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def _window_moments(values, count):
     """Mean and population variance (``ddof = 0``) of ``values[:count]``, two-pass."""
     total = 0.0
@@ -258,7 +192,7 @@ def _window_moments(values, count):
     return mean, spread / count
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def _open_window(state, istate):
     for j in range(_WINDOW_FIRST, _WINDOW_LAST):
         state[j] = 0.0
@@ -266,15 +200,13 @@ def _open_window(state, istate):
     istate[_COUNT] = 0
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def _reinitiate(state, istate, cause, sample):
-    istate[_LAST_CAUSE] = cause
-    istate[_LAST_SAMPLE] = sample
-    istate[_COUNTS + cause] += 1
+    count_restart(istate, cause, sample)
     _open_window(state, istate)
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def _estimate_block(u, y, weights, int_settings, state, istate, out, ring, trace):
     """Run the estimator over one block, updating ``state``/``istate`` (and ``ring``) in place.
 
@@ -306,16 +238,14 @@ def _estimate_block(u, y, weights, int_settings, state, istate, out, ring, trace
         if tracing:
             for j in range(_N_TRACE):
                 trace[k, j] = math.nan
-        sample = istate[_SAMPLE]
-        istate[_SAMPLE] = sample + 1
+        sample = next_sample(istate)
         if not (math.isfinite(uk) and math.isfinite(yk)):
-            if istate[_INVALID] == 0:
-                istate[_INVALID] = 1
+            if starts_invalid_run(istate):
                 istate[_HISTORY] = 0
-                _reinitiate(state, istate, _NON_FINITE, sample)
+                _reinitiate(state, istate, NON_FINITE, sample)
                 istate[_N] = -1
             continue
-        istate[_INVALID] = 0
+        istate[INVALID] = 0
         if istate[_N] < 0:
             _open_window(state, istate)
         else:
@@ -429,7 +359,7 @@ def _estimate_block(u, y, weights, int_settings, state, istate, out, ring, trace
                     out[n_out, _OUT_MISFIT] = misfit
                     out[n_out, _OUT_EXCITATION] = excitation
                     n_out += 1
-                    istate[_COUNTS + _ACCEPTED] += 1
+                    count_restart(istate, ACCEPTED, sample)
                     _open_window(state, istate)
             elif n >= n_reset:
                 _reinitiate(state, istate, _TIMEOUT, sample)
@@ -461,7 +391,7 @@ VARIANTS["fast"] = dict(VARIANTS["refined"], convergence="moving_window", window
                         tolerance=3.5e-3, zeta_tolerance=None)
 _INTEGRATION_RULES = ("trapezoidal", "adams_moulton")
 _INPUT_HOLDS = ("linear", "zero_order")
-_CONVERGENCE_RULES = ("ewma", "moving_window")
+CONVERGENCE_RULES = ("ewma", "moving_window")
 MAX_WINDOW_SAMPLES = 4096
 
 
@@ -484,19 +414,17 @@ class AlgebraicSettings:
     max_misfit: float | None
 
 
-def _number(key, value, *, upper=None, optional=False):
-    if value is None and optional:
-        return None
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise ValueError(f"{key}={value!r}: must be a number")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"{key}={value!r}: must be finite")
-    if value <= 0.0:
-        raise ValueError(f"{key}={value!r}: must be > 0")
-    if upper is not None and value > upper:
-        raise ValueError(f"{key}={value!r}: must be <= {upper:g}")
-    return value
+def _weight(key, value):
+    """A weight of eqs. 12-13: a finite number in (0, 1]."""
+    weight = positive(key, value)
+    if weight > 1.0:
+        raise ValueError(f"{key} must be <= 1, got {value!r}")
+    return weight
+
+
+def _optional(key, value):
+    """A check's bound: a finite number > 0, or None for the check off."""
+    return None if value is None else positive(key, value)
 
 
 def _choice(key, value, choices):
@@ -514,7 +442,7 @@ def make_settings(*, variant: str = "refined", reset_time_s: float = 0.015,
     variant : {"refined", "paper", "fast"}
         ``"paper"`` is seed 000, Sec. II as printed; ``"refined"`` the default departures;
         ``"fast"`` the refined method with the moving window tuned to converge within one
-        period (see the module docstring).
+        period (docs/algebraic_estimator.md).
     reset_time_s : float
         T_r: a window that has not converged after this time is abandoned (Sec. II-B).
     integration : {"adams_moulton", "trapezoidal"}
@@ -573,18 +501,18 @@ def make_settings(*, variant: str = "refined", reset_time_s: float = 0.015,
                          f"2..{MAX_WINDOW_SAMPLES}")
     return AlgebraicSettings(
         variant=variant,
-        reset_time_s=_number("reset_time_s", reset_time_s),
+        reset_time_s=positive("reset_time_s", reset_time_s),
         integration=_choice("integration", values["integration"], _INTEGRATION_RULES),
         input_hold=_choice("input_hold", values["input_hold"], _INPUT_HOLDS),
         integration_order=int(order),
-        convergence=_choice("convergence", values["convergence"], _CONVERGENCE_RULES),
+        convergence=_choice("convergence", values["convergence"], CONVERGENCE_RULES),
         window_samples=int(width),
-        ewma_weight=_number("ewma_weight", values["ewma_weight"], upper=1.0),
-        ewmstd_weight=_number("ewmstd_weight", values["ewmstd_weight"], upper=1.0),
-        tolerance=_number("tolerance", values["tolerance"]),
-        zeta_tolerance=_number("zeta_tolerance", values["zeta_tolerance"], optional=True),
-        min_excitation=_number("min_excitation", values["min_excitation"], optional=True),
-        max_misfit=_number("max_misfit", values["max_misfit"], optional=True),
+        ewma_weight=_weight("ewma_weight", values["ewma_weight"]),
+        ewmstd_weight=_weight("ewmstd_weight", values["ewmstd_weight"]),
+        tolerance=positive("tolerance", values["tolerance"]),
+        zeta_tolerance=_optional("zeta_tolerance", values["zeta_tolerance"]),
+        min_excitation=_optional("min_excitation", values["min_excitation"]),
+        max_misfit=_optional("max_misfit", values["max_misfit"]),
     )
 
 
@@ -633,7 +561,7 @@ class RunningValues:
     window_time_s: float
 
 
-class AlgebraicEstimator:
+class AlgebraicEstimator(RestartBookkeeping):
     """Online algebraic estimator of ``omega_n``, ``sigma`` and ``zeta`` (seed 000, Sec. II).
 
     Feed it blocks of actuator and sensor samples with :meth:`update`; it returns the estimates
@@ -654,14 +582,21 @@ class AlgebraicEstimator:
     settings : AlgebraicSettings
     restarts : int
         Re-initiations so far, whatever their cause (see ``restart_counts``).
+    restart_counts : dict
+        The same by cause: ``accepted``, ``timeout``, ``unexcited``, ``misfit``,
+        ``non_finite``, ``requested``.
     last_reset_reason : str
         Why the estimator last re-initiated other than after an accepted estimate: a timeout
-        after T_r, a converged window refused for its misfit, non-finite input, or
-        :meth:`reset`; empty if it never did.
+        after T_r, a converged window refused for its excitation or misfit, non-finite input,
+        or :meth:`reset`; empty if it never did.
+    samples_seen : int
     """
 
+    method = "algebraic"
+    CAUSES = _CAUSES
+
     def __init__(self, sample_time_s: float, *, reset_time_s: float = 0.015, **settings):
-        self.sample_time_s = _number("sample_time_s", sample_time_s)
+        self.sample_time_s = positive("sample_time_s", sample_time_s)
         self.settings = make_settings(reset_time_s=reset_time_s, **settings)
         n_reset = int(round(self.settings.reset_time_s / self.sample_time_s))
         if n_reset < 4:
@@ -680,38 +615,18 @@ class AlgebraicEstimator:
                              f"{self.sample_time_s:g} s)")
         self._int_settings = np.array([
             n_reset, _INTEGRATION_RULES.index(s.integration), _INPUT_HOLDS.index(s.input_hold),
-            s.integration_order, _CONVERGENCE_RULES.index(s.convergence), s.window_samples],
+            s.integration_order, CONVERGENCE_RULES.index(s.convergence), s.window_samples],
             dtype=np.int64)
         self._ring = np.zeros((3, s.window_samples if moving else 1))
         self._state = np.zeros(_N_FLOAT_STATE)
-        self._istate = np.zeros(_N_INT_STATE, dtype=np.int64)
+        self._start_bookkeeping()
         self._istate[_N] = -1
-        self._istate[_LAST_CAUSE] = -1
-        self._reset_reason = ""
 
-    @property
-    def restarts(self) -> int:
-        return int(self._istate[_COUNTS:_COUNTS + len(_CAUSE_NAMES)].sum())
-
-    @property
-    def restart_counts(self) -> dict[str, int]:
-        """Re-initiations by cause (``accepted``, ``timeout``, ``unexcited``, ``misfit``,
-        ``non_finite``, ``requested``)."""
-        return {name: int(self._istate[_COUNTS + i]) for i, name in enumerate(_CAUSE_NAMES)}
-
-    @property
-    def samples_seen(self) -> int:
-        return int(self._istate[_SAMPLE])
-
-    @property
-    def last_reset_reason(self) -> str:
-        cause = int(self._istate[_LAST_CAUSE])
-        sample = int(self._istate[_LAST_SAMPLE])
-        t_s = sample * self.sample_time_s
+    def _describe_restart(self, cause: int, sample: int, t_s: float) -> str:
         if cause == _TIMEOUT:
             return (f"no convergence within reset_time_s={self.settings.reset_time_s:g} s "
                     f"(window ended at sample {sample}, t={t_s:.6f} s)")
-        if cause == _NON_FINITE:
+        if cause == NON_FINITE:
             return f"non-finite input at sample {sample} (t={t_s:.6f} s)"
         if cause == _UNEXCITED:
             return (f"window converged (eq. 14) with excitation "
@@ -721,8 +636,6 @@ class AlgebraicEstimator:
             return (f"window converged (eq. 14) with misfit {self._state[_LAST_MISFIT]:.3g} > "
                     f"max_misfit={self.settings.max_misfit:g}: refused at sample {sample}, "
                     f"t={t_s:.6f} s")
-        if cause == _REQUESTED:
-            return self._reset_reason
         return ""
 
     @property
@@ -742,11 +655,7 @@ class AlgebraicEstimator:
         """Re-initiate: the next sample opens a new window, as after a gap in the data."""
         self._istate[_N] = -1
         self._istate[_HISTORY] = 0
-        self._istate[_INVALID] = 0
-        self._istate[_LAST_CAUSE] = _REQUESTED
-        self._istate[_LAST_SAMPLE] = self._istate[_SAMPLE]
-        self._istate[_COUNTS + _REQUESTED] += 1
-        self._reset_reason = reason or "reset requested"
+        self._count_reset(reason)
 
     def update(self, u, y) -> list[Estimate]:
         """Process one block of actuator ``u`` and sensor ``y`` samples (volts).
@@ -754,12 +663,7 @@ class AlgebraicEstimator:
         Returns the estimates accepted inside the block, oldest first. A non-finite sample
         re-initiates the estimator; estimation resumes with the next finite sample.
         """
-        u = np.ascontiguousarray(u, dtype=np.float64)
-        y = np.ascontiguousarray(y, dtype=np.float64)
-        if u.ndim != 1 or y.ndim != 1 or u.shape != y.shape:
-            raise ValueError(f"u and y must be 1-D arrays of equal length, got shapes "
-                             f"{u.shape} and {y.shape}")
-        return self._update(u, y, _NO_TRACE)
+        return self._update(*block_arrays(u, y), _NO_TRACE)
 
     def _update(self, u, y, trace) -> list[Estimate]:
         out = np.empty((u.shape[0] // 3 + 1, _N_OUT))
@@ -820,11 +724,7 @@ def convergence_trace(u, y, sample_time_s: float, **settings) -> ConvergenceTrac
     ``reset_time_s``.
     """
     estimator = AlgebraicEstimator(sample_time_s, **settings)
-    u = np.ascontiguousarray(u, dtype=np.float64)
-    y = np.ascontiguousarray(y, dtype=np.float64)
-    if u.ndim != 1 or y.ndim != 1 or u.shape != y.shape:
-        raise ValueError(f"u and y must be 1-D arrays of equal length, got shapes "
-                         f"{u.shape} and {y.shape}")
+    u, y = block_arrays(u, y)
     trace = np.empty((u.shape[0], _N_TRACE))
     estimates = estimator._update(u, y, trace)
     h = estimator.sample_time_s

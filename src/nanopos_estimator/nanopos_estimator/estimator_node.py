@@ -1,4 +1,4 @@
-"""The ``estimator`` node: one ParameterEstimate per sensor block (``blocks.BlockEstimator``).
+"""The ``estimator`` node: one ParameterEstimate per sensor block (``block_answers``).
 
 ``converged`` is true only for a block in which an estimate was accepted, and only if it is
 finite and positive; otherwise the message carries the running values and the convergence
@@ -23,8 +23,9 @@ from nanopos_common.qos import BLOCKS, DEFAULT, EVENTS
 from nanopos_common.stamps import stamp
 from nanopos_interfaces.msg import ParameterEstimate, SensorBlock
 
-from .blocks import BlockEstimator
-from .estimator_settings import ESTIMATOR_PARAMETERS, estimator_settings, make_estimator
+from .block_answers import BlockEstimator
+from .estimator_settings import ESTIMATOR_PARAMETERS, estimator_settings
+from .methods import make_estimator
 
 __all__ = ["Estimator", "main"]
 

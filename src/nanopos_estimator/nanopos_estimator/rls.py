@@ -3,96 +3,57 @@ one of our own.
 
 Seed 001 fits the ARX form of the bilinear-discretised second-order stage (eq. 12),
 ``y(k) + a1 y(k-1) + a2 y(k-2) = b0 u(k) + b1 u(k-1) + b2 u(k-2)``, with
+``x(k) = [-y(k-1), -y(k-2), u(k), u(k-1), u(k-2)]`` and ``theta = [a1, a2, b0, b1, b2]``, by
+eq. 5 with the a-priori error ``e(k) = d(k) - theta(k-1)^T x(k)``:
 
-* ``rls``: recursive least squares, eq. 5 with ``lambda = 1``;
-* ``ff``: FF-RLS, eq. 5 with a constant forgetting factor;
-* ``vff``: VFF-RLS, eq. 5 with the forgetting factor of eq. 10 driven by the absolute
-  deviation of eq. 9 from the varying boundary of eq. 8,
+* ``rls`` (``RlsTracker``): recursive least squares, eq. 5 with ``lambda = 1``;
+* ``ff_rls`` (``FfRlsTracker``): FF-RLS, eq. 5 with a constant forgetting factor;
+* ``vff_rls`` (``VffRlsTracker``): VFF-RLS, eq. 5 with ``lambda(k) = f_0 - f_a arctan(g E_m(k))``
+  (eq. 10, ``f_a = (1 - lambda_min) / pi``, ``f_0 = (1 + lambda_min) / 2``), driven by
+  ``E_m(k) = |e(k)| - L(k - 1)`` (eq. 9) with ``L(k)`` the running mean of ``|e|`` (eq. 8).
 
-and recovers the resonance from the estimated denominator by inverting eq. 12. At 10 kHz and
-56 Hz, ``1 + a1 + a2 = omega**2 T**2`` is about 1e-3: the resonance lives in the third decimal
-of coefficients whose equation error is the sensor noise times ``1 - 2 q**-1 + q**-2``, so the
-fit drowns in noise at realistic SNR.
+The resonance comes from eq. 12 inverted: ``omega**2 = t_a**2 (1 + a1 + a2) / (1 - a1 + a2)``,
+``zeta = t_a (1 - a2) / (omega (1 - a1 + a2))``, ``sigma**2 = omega**2 B(1) / A(1)``.
 
-* ``delta`` (ours): the same recursion on a prefiltered delta-operator model. ``u`` and ``y``
-  pass through one low-pass (Butterworth, ``prefilter_cutoff_hz``, ``prefilter_order``); the
-  exact zero-order-hold model of the rig, ``A(q) y = B(q) u``, still holds between the filtered
-  signals, but its equation error ``L(q) A(q) n`` is now the sensor noise inside the filter's
-  band only. Written with ``delta = (q - 1) / T`` and time in units of ``1 / omega_ref``
-  (``omega_ref = 2 pi prefilter_cutoff_hz``),
+* ``delta_rls`` (``DeltaRlsTracker``, ours): the same recursion on a prefiltered
+  delta-operator model. ``u`` and ``y`` pass one Butterworth low-pass; with
+  ``delta = (q - 1) / T`` and time in units of ``1 / omega_ref``,
   ``delta**2 y(k-2) + alpha_1 delta y(k-2) + alpha_0 y(k-2) = beta_0 u(k-2) + beta_1 delta u(k-2)``
-  with ``alpha_0 ~ (omega_n / omega_ref)**2`` and ``alpha_1 ~ 2 zeta omega_n / omega_ref``: the
-  parameters are of order one and the regressors well scaled. The poles are mapped back exactly
-  (``z = 1 + h mu``, ``s = ln(z) / T``, the zero-order-hold map). Forgetting has two memories
-  (``T_0`` of eq. 7): ``memory_time_s`` while the model explains the data and
-  ``fast_memory_time_s`` while a change is detected, i.e. while the short-term mean square of
-  the a-priori error (time constant ``fast_memory_time_s``) exceeds ``detection_ratio`` times
-  its long-term mean square (time constant ``10 memory_time_s``). This is the idea of VFF on a
-  model in which a change shows: after the 56 -> 40 Hz change the RMS a-priori error over 5 ms
-  rises about 80-fold at 40 dB, against 1.4-fold for eq. 12 at 60 dB.
+  (the rig's exact zero-order-hold model), whose poles map back exactly (``z = 1 + h mu``,
+  ``s = ln(z) / T``). Its forgetting factor is ``1 - T_s / T_0`` (eq. 7) with the memory
+  ``T_0`` cut short while the short-term mean square of ``e`` exceeds ``detection_ratio``
+  times its long-term one.
 
-Readings of the paper settled here
-----------------------------------
-* Eq. 5 updates with the a-priori error ``e(k) = d(k) - theta(k-1)^T x(k)`` (as Algorithm 1
-  computes ``e(k)``); the printed ``theta^T(k) x(k-1)`` of eq. 5 is a typo.
-* Eq. 10 is ``lambda(k) = f_0 - f_a arctan(g E_m(k))``. With the printed ``+`` an error above
-  the boundary (``E_m > 0``) would raise ``lambda`` towards 1, the opposite of what the text and
-  Fig. 2 ask for. ``f_a = (1 - lambda_min) / pi`` and ``f_0 = (1 + lambda_min) / 2`` keep
-  ``lambda`` in ``(lambda_min, 1)``.
-* Eqs. 8-9: ``L(k)`` is the running mean of ``|e|`` since the start and
-  ``E_m(k) = |e(k)| - L(k - 1)``; Algorithm 1's ``sum(k) = sum(k-1) + e(k)`` and
-  ``E_m(k) = e(k) - L(k)`` (signed error, current mean) contradict eqs. 8-9 and the text
-  ("modulus of e(k)") and are read as typos.
-* ``lambda(k)`` of eq. 10 is computed from ``E_m(k)`` before the update of sample ``k`` and used
-  in it (eq. 5 with ``lambda(k)``); Algorithm 1 computes it after the update, which would use it
-  one sample later.
-* FF-RLS: the printed ``lambda_FF = (1 - lambda_min) / 2`` is about 0.01 and cannot be a
-  forgetting factor; Algorithm 1's ``(1 + lambda_min) / 2`` (the midpoint ``f_0`` of eq. 10) is
-  taken, so FF and VFF compare at the same ``lambda_min``.
-* ``n = n_d + n_m`` elements of ``x(k)`` (Algorithm 1) counts 2 for ``n_d = 2, n_m = 0``, but eq.
-  12 has five coefficients; eq. 12 is taken: ``x(k) = [-y(k-1), -y(k-2), u(k), u(k-1),
-  u(k-2)]``, ``theta = [a1, a2, b0, b1, b2]``. (The rig is zero-order-hold, so its ``b0`` is 0.)
-* ``P(0) = sigma I`` with ``sigma in (1e-9, 1e-6)`` would pin the estimate to ``theta(0) = 0``;
-  it is read as ``P(0) = I / sigma``, ``initial_covariance = 1e6`` by default.
-* The resonance is recovered by inverting eq. 12: ``1 + a1 + a2 = 4 omega**2 / d`` and
-  ``1 - a1 + a2 = 4 t_a**2 / d`` give ``omega**2 = t_a**2 (1 + a1 + a2) / (1 - a1 + a2)``,
-  ``zeta = t_a (1 - a2) / (omega (1 - a1 + a2))``, and ``sigma**2 = omega**2 B(1) / A(1)`` (the
-  static gain ``sigma**2 / omega**2`` of seed 000, eq. 1; eq. 1 here has unit gain).
-
-Additions (not in the paper)
-----------------------------
-* ``P`` is updated in the symmetric form ``(P - P x x^T P / (lambda + x^T P x)) / lambda`` and
-  the division by ``lambda`` is skipped while it would take ``trace P`` above
-  ``n initial_covariance``: without excitation ``P`` would otherwise grow as ``lambda**-k`` and
-  overflow (covariance wind-up).
-* Acceptance, so that the tracker can stand in for the algebraic estimator. The tracker runs
-  continuously; its running estimate is judged over consecutive check windows of
-  ``check_window_s``. At the end of a window an estimate is **accepted** when (1) every sample
-  of the window updated the fit and the running ``omega_n``, ``zeta``, ``sigma`` are finite with
-  ``min_frequency_hz <= omega_n / 2 pi <= max_frequency_hz`` over the whole window,
-  ``0 < zeta < 1`` and ``sigma > 0`` (else ``out_of_range``); (2) an input is present:
-  the RMS of the regression's ``u`` over the window is at least ``min_excitation`` times that of
-  its ``y`` (else ``unexcited``); (3) the estimate has settled: the spread (max - min) of
-  ``omega_n`` over the window is at most ``tolerance`` times its final value, and for VFF the
-  mean forgetting factor over the window exceeds ``(1 + lambda_min) / 2`` (Sec. 4, item 2:
-  identification is complete when ``lambda(k)`` is above it) (else ``unsettled``). The next
-  window opens at the following sample. ``restarts`` counts closed windows, whatever their
-  outcome, plus re-initialisations.
-* A non-finite sample is skipped; the regression history (and the prefilter) restarts with the
-  next finite sample and the fit resumes after ``holdoff`` samples (2, or the prefilter's
-  settling time), with ``theta`` and ``P`` kept. A non-finite ``theta`` or ``P`` (overflow)
-  re-initialises them. Either is counted once per run of bad samples as ``non_finite``.
+An estimate is accepted at the end of a check window in which the running estimate stayed in
+range, an input was present and ``omega_n`` settled (for VFF also: the window's mean
+``lambda`` above ``(1 + lambda_min) / 2``, Sec. 4, item 2). The readings of the paper settled
+here, the additions (covariance cap, acceptance, non-finite samples), why the ARX fit fails at
+realistic SNR and the delta tracker's design and measured figures: docs/rls.md.
 """
 from __future__ import annotations
 
 import dataclasses
 import math
 
-import numba
 import numpy as np
 from scipy import signal
 
+from nanopos_common.checks import positive
+
 from .algebraic import RunningValues
+from .bookkeeping import (
+    ACCEPTED,
+    INVALID,
+    NON_FINITE,
+    OWN_CAUSES,
+    RestartBookkeeping,
+    block_arrays,
+    cause_table,
+    count_restart,
+    kernel,
+    next_sample,
+    starts_invalid_run,
+)
 
 __all__ = ["TRACKER_METHODS", "RlsSettings", "RlsEstimate", "ResonanceTrack", "RlsTracker",
            "FfRlsTracker", "VffRlsTracker", "DeltaRlsTracker", "make_settings",
@@ -146,19 +107,14 @@ _SIGMA = 15
 _MS_E_SHORT = 16       # delta: short-term mean square of e
 _N_F_STATE = 17
 
-# Integer state.
+# The tracker's own slots of the integer state (the others: bookkeeping.py).
 _N_UPDATES = 0         # k of eq. 8 (updates since the last re-initialisation)
 _VALID = 1             # consecutive finite samples since the last (re)start
 _WINDOW_N = 2          # samples in the open check window (0: none open)
-_INVALID = 3           # 1 while the input is non-finite
-_SAMPLE = 4            # index of the next sample since the start of the data
-_LAST_CAUSE = 5
-_LAST_SAMPLE = 6
-_COUNTS = 7            # window closures and re-initialisations by cause
-_N_I_STATE = 13
 
-_ACCEPTED, _UNSETTLED, _UNEXCITED, _OUT_OF_RANGE, _NON_FINITE, _REQUESTED = range(6)
-_CAUSE_NAMES = ("accepted", "unsettled", "unexcited", "out_of_range", "non_finite", "requested")
+# Its own causes of a window closure (or re-initialisation).
+_UNSETTLED, _UNEXCITED, _OUT_OF_RANGE = OWN_CAUSES
+_CAUSES = cause_table("unsettled", "unexcited", "out_of_range")
 
 # Columns of an accepted estimate and of the per-sample track.
 (_OUT_SAMPLE, _OUT_OMEGA, _OUT_SIGMA, _OUT_ZETA, _OUT_SPREAD, _OUT_MISFIT, _OUT_EXCITATION,
@@ -167,10 +123,8 @@ _N_OUT = 8
 _TRACK_OMEGA, _TRACK_ZETA, _TRACK_SIGMA, _TRACK_LAMBDA = range(4)
 _N_TRACK = 4
 
-_NUMBA = dict(cache=True, nogil=True, error_model="numpy")
 
-
-@numba.njit(**_NUMBA)
+@kernel
 def _bilinear_modal(a1, a2, b_sum, ta):
     """``(omega_n, zeta, sigma)`` from eq. 12 inverted; NaN where no real ``omega_n`` fits."""
     num = 1.0 + a1 + a2
@@ -185,7 +139,7 @@ def _bilinear_modal(a1, a2, b_sum, ta):
     return omega, zeta, sigma
 
 
-@numba.njit(**_NUMBA)
+@kernel
 def _delta_modal(alpha_1, alpha_0, beta_0, h):
     """``(omega_n, zeta, sigma)`` in units of ``omega_ref`` from the delta model, exact for a
     zero-order hold: ``z = 1 + h mu`` for the roots ``mu`` of ``mu**2 + alpha_1 mu + alpha_0``,
@@ -206,7 +160,7 @@ def _delta_modal(alpha_1, alpha_0, beta_0, h):
     return omega, zeta, sigma
 
 
-@numba.njit(**_NUMBA)
+@kernel
 def _sos_step(sos, z, x):
     """One sample through second-order sections (transposed direct form II), in place."""
     for i in range(sos.shape[0]):
@@ -217,7 +171,7 @@ def _sos_step(sos, z, x):
     return x
 
 
-@numba.njit(**_NUMBA)
+@kernel
 def _sos_hold(sos, z, x):
     """Set the section states to the steady state of a constant input ``x``."""
     for i in range(sos.shape[0]):
@@ -227,7 +181,7 @@ def _sos_hold(sos, z, x):
         x = y
 
 
-@numba.njit(**_NUMBA)
+@kernel
 def _reinitialise(theta, p, p0, fstate, istate):
     """``theta(0) = 0``, ``P(0) = p0 I``, ``lambda(0) = 1``, ``L(0) = 0`` (Algorithm 1)."""
     n = theta.shape[0]
@@ -246,16 +200,13 @@ def _reinitialise(theta, p, p0, fstate, istate):
     istate[_WINDOW_N] = 0
 
 
-@numba.njit(**_NUMBA)
+@kernel
 def _close_window(istate, cause, sample):
-    if cause != _ACCEPTED:
-        istate[_LAST_CAUSE] = cause
-        istate[_LAST_SAMPLE] = sample
-    istate[_COUNTS + cause] += 1
+    count_restart(istate, cause, sample)
     istate[_WINDOW_N] = 0
 
 
-@numba.njit(**_NUMBA)
+@kernel
 def _prior_error(theta, x, d):
     """The a-priori error ``e(k) = d(k) - theta(k-1)^T x(k)``."""
     e = d
@@ -264,7 +215,7 @@ def _prior_error(theta, x, d):
     return e
 
 
-@numba.njit(**_NUMBA)
+@kernel
 def _rls_update(theta, p, x, e, lam, p_cap, px):
     """Eq. 5 in symmetric form for the a-priori error ``e`` (``px`` is scratch space). The
     division of ``P`` by ``lambda`` is skipped while it would take ``trace P`` above
@@ -289,7 +240,7 @@ def _rls_update(theta, p, x, e, lam, p_cap, px):
                 p[i, j] /= lam
 
 
-@numba.njit(**_NUMBA)
+@kernel
 def _finite_fit(theta, p):
     total = 0.0
     for i in range(theta.shape[0]):
@@ -299,7 +250,7 @@ def _finite_fit(theta, p):
     return math.isfinite(total)
 
 
-@numba.njit(**_NUMBA)
+@kernel
 def _track_block(u, y, fs, ints, sos, zu, zy, theta, p, fstate, istate, out, track):
     """Run the tracker over one block, updating the state in place.
 
@@ -321,15 +272,13 @@ def _track_block(u, y, fs, ints, sos, zu, zy, theta, p, fstate, istate, out, tra
     n_out = 0
     for k in range(u.shape[0]):
         uk, yk = u[k], y[k]
-        sample = istate[_SAMPLE]
-        istate[_SAMPLE] = sample + 1
+        sample = next_sample(istate)
         if not (math.isfinite(uk) and math.isfinite(yk)):
-            if istate[_INVALID] == 0:
-                istate[_INVALID] = 1
-                _close_window(istate, _NON_FINITE, sample)
+            if starts_invalid_run(istate):
+                _close_window(istate, NON_FINITE, sample)
             istate[_VALID] = 0
         else:
-            istate[_INVALID] = 0
+            istate[INVALID] = 0
             if has_sos:
                 if istate[_VALID] == 0:
                     _sos_hold(sos, zu, uk)
@@ -369,7 +318,7 @@ def _track_block(u, y, fs, ints, sos, zu, zy, theta, p, fstate, istate, out, tra
                 fstate[_LAMBDA] = lam
                 if not _finite_fit(theta, p):
                     _reinitialise(theta, p, p0, fstate, istate)
-                    _close_window(istate, _NON_FINITE, sample)
+                    _close_window(istate, NON_FINITE, sample)
                 else:
                     if kind == _ARX:
                         omega, zeta, sigma = _bilinear_modal(theta[0], theta[1],
@@ -419,7 +368,7 @@ def _track_block(u, y, fs, ints, sos, zu, zy, theta, p, fstate, istate, out, tra
                             out[n_out, _OUT_EXCITATION] = excitation
                             out[n_out, _OUT_LAMBDA] = mean_lam
                             n_out += 1
-                            _close_window(istate, _ACCEPTED, sample)
+                            _close_window(istate, ACCEPTED, sample)
             fstate[_Y2], fstate[_Y1] = fstate[_Y1], yk
             fstate[_U2], fstate[_U1] = fstate[_U1], uk
         if keep_track:
@@ -435,12 +384,26 @@ _COMMON = dict(initial_covariance=1e6, check_window_s=0.005, tolerance=0.01,
                min_excitation=1e-3, min_frequency_hz=1.0, max_frequency_hz=None)
 _DEFAULTS = {
     "rls": dict(_COMMON),
-    "ff": dict(_COMMON, forgetting_factor=0.995),
-    "vff": dict(_COMMON, min_forgetting_factor=0.99, rate_gain=1e4),
-    "delta": dict(_COMMON, memory_time_s=0.05, fast_memory_time_s=0.001, detection_ratio=10.0,
-                  prefilter_cutoff_hz=100.0, prefilter_order=4),
+    "ff_rls": dict(_COMMON, forgetting_factor=0.995),
+    "vff_rls": dict(_COMMON, min_forgetting_factor=0.99, rate_gain=1e4),
+    "delta_rls": dict(_COMMON, memory_time_s=0.05, fast_memory_time_s=0.001,
+                      detection_ratio=10.0, prefilter_cutoff_hz=100.0, prefilter_order=4),
 }
 TRACKER_METHODS = tuple(_DEFAULTS)
+"""The trackers' names (``methods.py``), as the estimator node's ``method`` parameter has them."""
+
+# The names make_settings and track_resonance took before the methods had one vocabulary
+# (issue 16); still accepted there, for callers not yet moved to the names above.
+_FORMER_NAMES = {"ff": "ff_rls", "vff": "vff_rls", "delta": "delta_rls"}
+
+
+def _tracker_name(method: str) -> str:
+    """``method`` as one of ``TRACKER_METHODS``, or a one-line ``ValueError`` naming it."""
+    name = _FORMER_NAMES.get(method, method) if isinstance(method, str) else None
+    if name not in _DEFAULTS:
+        raise ValueError(f"method={method!r}: must be one of "
+                         f"{', '.join(map(repr, TRACKER_METHODS))}")
+    return name
 
 
 @dataclasses.dataclass(frozen=True)
@@ -465,19 +428,13 @@ class RlsSettings:
     prefilter_order: int | None = None
 
 
-def _number(key, value, *, low=0.0, high=math.inf, low_open=True, high_open=False,
-            optional=False):
-    if value is None and optional:
-        return None
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise ValueError(f"{key}={value!r}: must be a number")
-    number = float(value)
-    if not math.isfinite(number):
-        raise ValueError(f"{key}={value!r}: must be finite")
+def _within(key, value, *, low=0.0, high=math.inf, low_open=True, high_open=False):
+    """A finite number > 0 (``checks.positive``) inside the setting's own bounds."""
+    number = positive(key, value)
     if number < low or (low_open and number == low):
-        raise ValueError(f"{key}={value!r}: must be {'>' if low_open else '>='} {low:g}")
+        raise ValueError(f"{key} must be {'>' if low_open else '>='} {low:g}, got {value!r}")
     if number > high or (high_open and number == high):
-        raise ValueError(f"{key}={value!r}: must be {'<' if high_open else '<='} {high:g}")
+        raise ValueError(f"{key} must be {'<' if high_open else '<='} {high:g}, got {value!r}")
     return number
 
 
@@ -486,7 +443,8 @@ def make_settings(method: str, sample_time_s: float, /, **overrides) -> RlsSetti
 
     Parameters
     ----------
-    method : {"rls", "ff", "vff", "delta"}
+    method : {"rls", "ff_rls", "vff_rls", "delta_rls"}
+        (``"ff"``, ``"vff"``, ``"delta"``: the former names, still accepted.)
     sample_time_s : float
         T_s of the data (bounds ``max_frequency_hz``, ``prefilter_cutoff_hz``, the windows).
     initial_covariance : float
@@ -502,18 +460,18 @@ def make_settings(method: str, sample_time_s: float, /, **overrides) -> RlsSetti
         Range of an accepted ``omega_n / 2 pi``; ``max_frequency_hz=None`` is a quarter of the
         sample rate.
     forgetting_factor : float
-        ``ff``: the constant ``lambda`` of eq. 5, in (0, 1] (default 0.995,
+        ``ff_rls``: the constant ``lambda`` of eq. 5, in (0, 1] (default 0.995,
         ``(1 + lambda_min) / 2`` for the VFF default ``lambda_min = 0.99``).
     min_forgetting_factor, rate_gain : float
-        ``vff``: ``lambda_min`` in (0, 1) and ``g`` (1/V) of eq. 10.
+        ``vff_rls``: ``lambda_min`` in (0, 1) and ``g`` (1/V) of eq. 10.
     memory_time_s, fast_memory_time_s : float
-        ``delta``: ``T_0`` of eq. 7 (``lambda = 1 - T_s / T_0``) while the model explains the
+        ``delta_rls``: ``T_0`` of eq. 7 (``lambda = 1 - T_s / T_0``) while the model explains the
         data, and while a change is detected; both above ``T_s``.
     detection_ratio : float
-        ``delta``: a change is detected while the short-term mean square of the a-priori error
-        exceeds this many times its long-term mean square (at least 1).
+        ``delta_rls``: a change is detected while the short-term mean square of the a-priori
+        error exceeds this many times its long-term mean square (above 1).
     prefilter_cutoff_hz, prefilter_order : float, int
-        ``delta``: the Butterworth low-pass applied to ``u`` and ``y`` (order 1-8), below the
+        ``delta_rls``: the Butterworth low-pass applied to ``u`` and ``y`` (order 1-8), below the
         Nyquist frequency.
 
     Raises
@@ -521,10 +479,8 @@ def make_settings(method: str, sample_time_s: float, /, **overrides) -> RlsSetti
     ValueError
         On an unknown method or key (named) or an invalid value (key and value named).
     """
-    if method not in _DEFAULTS:
-        raise ValueError(f"method={method!r}: must be one of "
-                         f"{', '.join(map(repr, TRACKER_METHODS))}")
-    t_s = _number("sample_time_s", sample_time_s)
+    method = _tracker_name(method)
+    t_s = positive("sample_time_s", sample_time_s)
     values = dict(_DEFAULTS[method])
     for key, value in overrides.items():
         if key not in values:
@@ -533,32 +489,34 @@ def make_settings(method: str, sample_time_s: float, /, **overrides) -> RlsSetti
         values[key] = value
     nyquist_hz = 0.5 / t_s
     checked = dict(
-        initial_covariance=_number("initial_covariance", values["initial_covariance"]),
-        check_window_s=_number("check_window_s", values["check_window_s"], low=2.0 * t_s,
+        initial_covariance=positive("initial_covariance", values["initial_covariance"]),
+        check_window_s=_within("check_window_s", values["check_window_s"], low=2.0 * t_s,
                                low_open=False),
-        tolerance=_number("tolerance", values["tolerance"]),
-        min_excitation=_number("min_excitation", values["min_excitation"], optional=True),
-        min_frequency_hz=_number("min_frequency_hz", values["min_frequency_hz"]),
+        tolerance=positive("tolerance", values["tolerance"]),
+        min_excitation=(None if values["min_excitation"] is None else
+                        positive("min_excitation", values["min_excitation"])),
+        min_frequency_hz=positive("min_frequency_hz", values["min_frequency_hz"]),
         max_frequency_hz=(0.5 * nyquist_hz if values["max_frequency_hz"] is None else
-                          _number("max_frequency_hz", values["max_frequency_hz"],
+                          _within("max_frequency_hz", values["max_frequency_hz"],
                                   high=nyquist_hz, high_open=True)))
     if not checked["min_frequency_hz"] < checked["max_frequency_hz"]:
         raise ValueError(f"min_frequency_hz={values['min_frequency_hz']!r}: must be below "
                          f"max_frequency_hz={checked['max_frequency_hz']!r}")
-    if method == "ff":
-        checked["forgetting_factor"] = _number("forgetting_factor", values["forgetting_factor"],
+    # each method's own keys (only its defaults hold them)
+    if "forgetting_factor" in values:
+        checked["forgetting_factor"] = _within("forgetting_factor", values["forgetting_factor"],
                                                high=1.0)
-    if method == "vff":
-        checked["min_forgetting_factor"] = _number(
+    if "min_forgetting_factor" in values:
+        checked["min_forgetting_factor"] = _within(
             "min_forgetting_factor", values["min_forgetting_factor"], high=1.0, high_open=True)
-        checked["rate_gain"] = _number("rate_gain", values["rate_gain"])
-    if method == "delta":
-        checked["memory_time_s"] = _number("memory_time_s", values["memory_time_s"], low=t_s)
-        checked["fast_memory_time_s"] = _number("fast_memory_time_s",
+        checked["rate_gain"] = positive("rate_gain", values["rate_gain"])
+    if "memory_time_s" in values:
+        checked["memory_time_s"] = _within("memory_time_s", values["memory_time_s"], low=t_s)
+        checked["fast_memory_time_s"] = _within("fast_memory_time_s",
                                                 values["fast_memory_time_s"], low=t_s)
-        checked["detection_ratio"] = _number("detection_ratio", values["detection_ratio"],
+        checked["detection_ratio"] = _within("detection_ratio", values["detection_ratio"],
                                              low=1.0)
-        checked["prefilter_cutoff_hz"] = _number(
+        checked["prefilter_cutoff_hz"] = _within(
             "prefilter_cutoff_hz", values["prefilter_cutoff_hz"], high=nyquist_hz,
             high_open=True)
         order = values["prefilter_order"]
@@ -619,13 +577,13 @@ class ResonanceTrack:
     estimates: tuple[RlsEstimate, ...]
 
 
-class _Tracker:
+class _Tracker(RestartBookkeeping):
     """Online resonance tracker with the interface of the algebraic estimator.
 
     Feed it blocks of actuator and sensor samples with :meth:`update`; it returns the
-    estimates accepted inside the block (module notes: one per passed check window). The state
-    carries over between blocks, so the way a record is cut into blocks does not change the
-    result. The public subclasses fix ``method``.
+    estimates accepted inside the block (one per passed check window). The state carries over
+    between blocks, so the way a record is cut into blocks does not change the result. The
+    public subclasses fix ``method`` and configure the kernel for it (``_configure``).
 
     Parameters
     ----------
@@ -640,9 +598,11 @@ class _Tracker:
     restarts : int
         Check windows closed (whatever their outcome) plus re-initialisations.
     restart_counts : dict
-        The same by cause.
+        The same by cause: ``accepted``, ``unsettled``, ``unexcited``, ``out_of_range``,
+        ``non_finite``, ``requested``.
     last_reset_reason : str
-        Why the last window closed without an estimate, or the last reset.
+        Why the last window closed without an estimate, or the last reset; empty if none did.
+    samples_seen : int
     running : RunningValues
         The running estimate and the spread of ``omega_n`` over the open window.
     forgetting_factor : float
@@ -650,12 +610,13 @@ class _Tracker:
     """
 
     method = ""
+    CAUSES = _CAUSES
+    _N_PARAMETERS = 5      # theta of eq. 12
 
     def __init__(self, sample_time_s: float, **settings):
-        self.sample_time_s = _number("sample_time_s", sample_time_s)
+        self.sample_time_s = positive("sample_time_s", sample_time_s)
         s = self.settings = make_settings(self.method, self.sample_time_s, **settings)
-        t_s = self.sample_time_s
-        n_window = int(round(s.check_window_s / t_s))
+        n_window = int(round(s.check_window_s / self.sample_time_s))
         fs = np.zeros(_N_F_SETTINGS)
         ints = np.zeros(_N_I_SETTINGS, dtype=np.int64)
         fs[_F_LAMBDA] = 1.0
@@ -667,76 +628,37 @@ class _Tracker:
         fs[_F_OMEGA_MAX] = 2.0 * math.pi * s.max_frequency_hz
         fs[_F_P0] = s.initial_covariance
         fs[_F_WINDOW_WEIGHT] = 1.0 / n_window
-        fs[_F_STEP] = t_s
+        fs[_F_STEP] = self.sample_time_s
         fs[_F_OMEGA_REF] = 1.0
         ints[_I_KIND] = _ARX
         ints[_I_FORGETTING] = _NO_FORGETTING
         ints[_I_WINDOW] = n_window
         ints[_I_HOLDOFF] = 2
-        sos = np.zeros((0, 6))
-        if s.method == "delta":
-            ints[_I_KIND] = _DELTA
-            ints[_I_FORGETTING] = _DETECTING
-            fs[_F_LAMBDA] = 1.0 - t_s / s.memory_time_s
-            fs[_F_FAST_LAMBDA] = 1.0 - t_s / s.fast_memory_time_s
-            fs[_F_DETECTION_RATIO] = s.detection_ratio
-            fs[_F_SHORT_WEIGHT] = t_s / s.fast_memory_time_s
-            fs[_F_LONG_WEIGHT] = t_s / (10.0 * s.memory_time_s)
-            fs[_F_OMEGA_REF] = 2.0 * math.pi * s.prefilter_cutoff_hz
-            fs[_F_STEP] = t_s * fs[_F_OMEGA_REF]
-            sos = signal.butter(s.prefilter_order, s.prefilter_cutoff_hz, fs=1.0 / t_s,
-                                output="sos")
-            slowest = float(np.max(np.abs(signal.sos2zpk(sos)[1])))
-            ints[_I_HOLDOFF] = 2 + int(math.ceil(math.log(1e-3) / math.log(slowest)))
-        elif s.method == "ff":
-            ints[_I_FORGETTING] = _CONSTANT
-            fs[_F_LAMBDA] = s.forgetting_factor
-        elif s.method == "vff":
-            ints[_I_FORGETTING] = _VARIABLE
-            fs[_F_LAMBDA_MIN] = s.min_forgetting_factor
-            fs[_F_RATE_GAIN] = s.rate_gain
-            fs[_F_ACCEPT_LAMBDA] = 0.5 * (1.0 + s.min_forgetting_factor)
+        sos = self._configure(s, fs, ints)
         ints[_I_N_SOS] = sos.shape[0]
         self._fs, self._ints = fs, ints
         self._sos = np.ascontiguousarray(sos)
         self._zu = np.zeros((sos.shape[0], 2))
         self._zy = np.zeros((sos.shape[0], 2))
-        n_par = 4 if s.method == "delta" else 5
-        self._theta = np.zeros(n_par)
-        self._p = np.zeros((n_par, n_par))
+        self._theta = np.zeros(self._N_PARAMETERS)
+        self._p = np.zeros((self._N_PARAMETERS, self._N_PARAMETERS))
         self._fstate = np.zeros(_N_F_STATE)
-        self._istate = np.zeros(_N_I_STATE, dtype=np.int64)
+        self._start_bookkeeping()
         _reinitialise(self._theta, self._p, s.initial_covariance, self._fstate, self._istate)
-        self._istate[_LAST_CAUSE] = -1
-        self._reset_reason = ""
         self._no_track = np.empty((0, _N_TRACK))
 
-    @property
-    def restarts(self) -> int:
-        return int(self._istate[_COUNTS:_COUNTS + len(_CAUSE_NAMES)].sum())
-
-    @property
-    def restart_counts(self) -> dict[str, int]:
-        """Closures and re-initialisations by cause (``accepted``, ``unsettled``,
-        ``unexcited``, ``out_of_range``, ``non_finite``, ``requested``)."""
-        return {name: int(self._istate[_COUNTS + i]) for i, name in enumerate(_CAUSE_NAMES)}
-
-    @property
-    def samples_seen(self) -> int:
-        return int(self._istate[_SAMPLE])
+    def _configure(self, s: RlsSettings, fs: np.ndarray, ints: np.ndarray) -> np.ndarray:
+        """Set the method's own kernel settings in ``fs`` and ``ints``; returns the
+        prefilter's second-order sections (none here: plain RLS on eq. 12)."""
+        return np.zeros((0, 6))
 
     @property
     def forgetting_factor(self) -> float:
         """The forgetting factor of the last update (1 before any)."""
         return float(self._fstate[_LAMBDA])
 
-    @property
-    def last_reset_reason(self) -> str:
-        """Why the last check window closed without an estimate, or the last reset; empty if
-        none did."""
-        cause = int(self._istate[_LAST_CAUSE])
-        sample = int(self._istate[_LAST_SAMPLE])
-        where = f"at sample {sample} (t={sample * self.sample_time_s:.6f} s)"
+    def _describe_restart(self, cause: int, sample: int, t_s: float) -> str:
+        where = f"at sample {sample} (t={t_s:.6f} s)"
         s = self.settings
         if cause == _UNSETTLED:
             return (f"omega_n not settled within tolerance={s.tolerance:g} over "
@@ -746,10 +668,8 @@ class _Tracker:
         if cause == _OUT_OF_RANGE:
             return (f"estimate not a damped mode in {s.min_frequency_hz:g}.."
                     f"{s.max_frequency_hz:g} Hz {where}")
-        if cause == _NON_FINITE:
+        if cause == NON_FINITE:
             return f"non-finite input or fit {where}"
-        if cause == _REQUESTED:
-            return self._reset_reason
         return ""
 
     @property
@@ -768,18 +688,10 @@ class _Tracker:
         history and the prefilter restart with the next sample."""
         _reinitialise(self._theta, self._p, self.settings.initial_covariance, self._fstate,
                       self._istate)
-        self._istate[_INVALID] = 0
-        self._istate[_LAST_CAUSE] = _REQUESTED
-        self._istate[_LAST_SAMPLE] = self._istate[_SAMPLE]
-        self._istate[_COUNTS + _REQUESTED] += 1
-        self._reset_reason = reason or "reset requested"
+        self._count_reset(reason)
 
     def _run(self, u, y, track):
-        u = np.ascontiguousarray(u, dtype=np.float64)
-        y = np.ascontiguousarray(y, dtype=np.float64)
-        if u.ndim != 1 or y.ndim != 1 or u.shape != y.shape:
-            raise ValueError(f"u and y must be 1-D arrays of equal length, got shapes "
-                             f"{u.shape} and {y.shape}")
+        u, y = block_arrays(u, y)
         n_window = int(self._ints[_I_WINDOW])
         out = np.empty((u.shape[0] // n_window + 1, _N_OUT))
         if track is None:
@@ -817,29 +729,60 @@ class FfRlsTracker(_Tracker):
     """FF-RLS on eq. 12: eq. 5 with the constant ``forgetting_factor`` (seed 001, Sec. 5.1).
     Settings: the common keys and ``forgetting_factor``."""
 
-    method = "ff"
+    method = "ff_rls"
+
+    def _configure(self, s, fs, ints):
+        ints[_I_FORGETTING] = _CONSTANT
+        fs[_F_LAMBDA] = s.forgetting_factor
+        return super()._configure(s, fs, ints)
 
 
 class VffRlsTracker(_Tracker):
     """VFF-RLS on eq. 12: eq. 5 with ``lambda(k)`` of eqs. 8-10 (seed 001, Sec. 3).
     Settings: the common keys, ``min_forgetting_factor`` and ``rate_gain``."""
 
-    method = "vff"
+    method = "vff_rls"
+
+    def _configure(self, s, fs, ints):
+        ints[_I_FORGETTING] = _VARIABLE
+        fs[_F_LAMBDA_MIN] = s.min_forgetting_factor
+        fs[_F_RATE_GAIN] = s.rate_gain
+        fs[_F_ACCEPT_LAMBDA] = 0.5 * (1.0 + s.min_forgetting_factor)
+        return super()._configure(s, fs, ints)
 
 
 class DeltaRlsTracker(_Tracker):
     """Ours: RLS on the prefiltered delta-operator model with change-detecting forgetting
-    (module notes). Settings: the common keys, ``memory_time_s``, ``fast_memory_time_s``,
-    ``detection_ratio``, ``prefilter_cutoff_hz`` and ``prefilter_order``."""
+    (module docstring, docs/rls.md). Settings: the common keys, ``memory_time_s``,
+    ``fast_memory_time_s``, ``detection_ratio``, ``prefilter_cutoff_hz`` and
+    ``prefilter_order``."""
 
-    method = "delta"
+    method = "delta_rls"
+    _N_PARAMETERS = 4      # alpha_1, alpha_0, beta_0, beta_1
+
+    def _configure(self, s, fs, ints):
+        t_s = self.sample_time_s
+        ints[_I_KIND] = _DELTA
+        ints[_I_FORGETTING] = _DETECTING
+        fs[_F_LAMBDA] = 1.0 - t_s / s.memory_time_s
+        fs[_F_FAST_LAMBDA] = 1.0 - t_s / s.fast_memory_time_s
+        fs[_F_DETECTION_RATIO] = s.detection_ratio
+        fs[_F_SHORT_WEIGHT] = t_s / s.fast_memory_time_s
+        fs[_F_LONG_WEIGHT] = t_s / (10.0 * s.memory_time_s)
+        fs[_F_OMEGA_REF] = 2.0 * math.pi * s.prefilter_cutoff_hz
+        fs[_F_STEP] = t_s * fs[_F_OMEGA_REF]
+        sos = signal.butter(s.prefilter_order, s.prefilter_cutoff_hz, fs=1.0 / t_s,
+                            output="sos")
+        slowest = float(np.max(np.abs(signal.sos2zpk(sos)[1])))
+        ints[_I_HOLDOFF] = 2 + int(math.ceil(math.log(1e-3) / math.log(slowest)))
+        return sos
 
 
-_TRACKERS = {"rls": RlsTracker, "ff": FfRlsTracker, "vff": VffRlsTracker,
-             "delta": DeltaRlsTracker}
+_TRACKERS = {cls.method: cls for cls in (RlsTracker, FfRlsTracker, VffRlsTracker,
+                                         DeltaRlsTracker)}
 
 
-def track_resonance(u, y, sample_time_s: float, method: str = "vff",
+def track_resonance(u, y, sample_time_s: float, method: str = "vff_rls",
                     **settings) -> ResonanceTrack:
     """The running resonance estimate at every sample of a record (one tracker pass).
 
@@ -848,14 +791,12 @@ def track_resonance(u, y, sample_time_s: float, method: str = "vff",
     u, y : array_like
         Actuator and sensor samples of equal length (volts).
     sample_time_s : float
-    method : {"vff", "ff", "rls", "delta"}
+    method : {"vff_rls", "ff_rls", "rls", "delta_rls"}
+        (``"vff"``, ``"ff"``, ``"delta"``: the former names, still accepted.)
     **settings
         Any key of :func:`make_settings` for ``method``.
     """
-    if method not in _TRACKERS:
-        raise ValueError(f"method={method!r}: must be one of "
-                         f"{', '.join(map(repr, TRACKER_METHODS))}")
-    tracker = _TRACKERS[method](sample_time_s, **settings)
+    tracker = _TRACKERS[_tracker_name(method)](sample_time_s, **settings)
     n = np.shape(u)[0] if np.ndim(u) == 1 else 0
     track = np.empty((n, _N_TRACK))
     estimates = tracker._run(u, y, track)

@@ -40,7 +40,7 @@ from nanopos_common.matching import SERVICE, node_fqn, publishers_unmatched, sub
 from nanopos_common.params import declare_schema
 from nanopos_common.qos import BLOCKS, DEFAULT, EVENTS, LATCHED
 from nanopos_common.stamps import stamp
-from nanopos_controller.kernels import get_law
+from nanopos_controller.laws import get_law
 from nanopos_interfaces.msg import (
     BlockScalars,
     ControllerTuning,

@@ -16,7 +16,7 @@ from typing import Any, Mapping
 
 from nanopos_common.checks import ParameterError, check_values, fail
 from nanopos_common.schema import DEFAULT_SAMPLE_RATE_HZ, Parameter
-from nanopos_controller.kernels import LAWS, get_law
+from nanopos_controller.laws import LAWS, get_law
 from nanopos_plant.daq import Converter, DaqChain
 from nanopos_plant.modal import ModalPlant, Mode
 from nanopos_plant.payload import make_event, resolve_events

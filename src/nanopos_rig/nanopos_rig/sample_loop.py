@@ -26,7 +26,7 @@ import numpy as np
 from nanopos_common.checks import positive
 from nanopos_common.jit import jit
 from nanopos_common.modes import CLOSED_LOOP, OPEN_LOOP_IDENTIFICATION
-from nanopos_controller.kernels import ControlLaw, control_step, get_law
+from nanopos_controller.laws import ControlLaw, control_step, get_law
 from nanopos_plant.chain import discretise_chain
 from nanopos_plant.daq import DaqChain
 from nanopos_plant.modal import ModalPlant

@@ -1,96 +1,55 @@
-"""Conditional-integrator PI² with the eq. (2) feed-forward (seed 003, Secs. 2.3 and 3).
+"""The PI² law: conditional-integrator PI² with the eq. (2) feed-forward (seed 003, Secs. 2.3
+and 3), the kernel the rig runs as law ``pi2``, and its tuning rule.
 
 The rig's sample loop calls :func:`step` once per sample with the reference ``r_k`` and the
-ADC reading ``y_k`` (already through the anti-aliasing filter ``W_aa``: it is the paper's
-``v``). Per sample the kernel
+ADC reading ``y_k`` (already through ``W_aa``: the paper's ``v``). Per sample the kernel
 
-1. advances its model of ``W_aa W_rc`` driven by the last output and regresses ``y_k`` on it:
-   the recursive least-squares estimate of the static gain ``K_d`` of Sec. 2.3;
+1. advances its model of ``W_aa W_rc`` driven by the last output and runs one step of scalar
+   recursive least squares on ``y_k = K_d φ_k``, ``φ_k = K_a (W_aa W_rc u)_k`` (Sec. 2.3)::
+
+       g = P φ / (λ + φ P φ),   K_d += g (y - K_d φ),   P = min((1 - g φ) P / λ, P_max)
+
+   with ``K_d`` projected onto ``[k_d_min, k_d_max]``;
 2. filters the reference, ``ρ_k = W_aa r`` (eq. 3), and forms ``ε_k = y_k - ρ_k``;
-3. computes the feed-forward ``u_F`` of eq. (2) with the current ``K_d`` estimate;
-4. forms the sliding variable ``ς`` (eq. 3) and ``u_K`` (eq. 5), limited both by ``β_K`` and by
-   the DAC headroom left after ``u_F``, and returns ``u = u_F + u_K`` (inside the DAC range);
-5. advances the integrators over the coming sample, exactly, in the mode the sample is in.
+3. computes the feed-forward of eq. (2),
+   ``u_F = (r'' + √2 ω_c r' + ω_c² r) / (K_d K_a ω_c²)``, from the parabola through
+   ``r_k, r_{k-1}, r_{k-2}`` at ``t_k + τ_s/2``;
+4. forms the sliding variable ``ς = k_ii ∫∫ε + k_i ∫ε + k_p ε`` (eqs. 3, 7 with ``μ = β_K``)
+   and ``u_K = -ς`` limited to ``[-β_K, β_K]`` (eq. 5) and to the DAC headroom
+   ``[u_min - u_F, u_max - u_F]``, and returns ``u = u_F + u_K``;
+5. advances the integrators over the coming sample, exactly: unsaturated ``(∫ε)' = ε``,
+   ``(∫∫ε)' = ∫ε`` (eq. 8); saturated ``(∫ε)' = -k0 ∫∫ε - k1 ∫ε - u_K / k_p`` (eq. 9,
+   ``k0 = k_ii/k_p``, ``k1 = k_i/k_p``) by its matrix exponential.
 
-Readings of the paper settled here (``docs/conditional_pi2.md`` has the evidence)
----------------------------------------------------------------------------------
-* Eq. (6) has a sign slip: from (4) and (7), ``-ς + μ sat(ς/μ) = (μ/β_K)(u_K* - u_K)``, so
-  ``σ2' = k2 ε + (μ/β_K)(u_K* - u_K)``. As printed, ``(u_K - u_K*)``, the saturated mode
-  would push ``ς`` further out. Eqs. (8)-(10) and the inverse gain map below (8) are right.
-* ``μ`` only scales ``σ1``, ``σ2`` and ``ς``; ``u`` does not depend on it. The kernel takes
-  ``μ = β_K`` (``ς`` in volts, ``k2 = k_p``) and keeps the integrals of eq. (8) as its
-  states, ``∫ε = σ2 / k_p`` and ``∫∫ε = σ1 / k_p``, so that ``ς = k_ii ∫∫ε + k_i ∫ε + k_p ε``
-  and the saturated mode (9) reads ``(∫ε)' = -k0 ∫∫ε - k1 ∫ε - u_K / k_p`` with
-  ``k0 = k_ii/k_p``, ``k1 = k_i/k_p``; its fixed point is ``k_ii ∫∫ε = -u_K``, ``∫ε = 0``,
-  the ``(±μ/k0, 0)`` of Sec. 3.
-* Switching condition: the unsaturated mode is ``u_K* = -ς`` inside the limits, where the
-  limits are ``[-β_K, β_K]`` of eq. (5) intersected with the headroom the DAC range leaves
-  after the feed-forward, ``[u_min - u_F, u_max - u_F]``. The paper's law limits ``u_K`` at
-  ``β_K`` only; that prevents windup only while ``β_K`` is no larger than the headroom, since
-  otherwise the DAC saturates first and the integrators, still in their unsaturated mode, wind
-  up. With the DAC range in the tuning the saturated mode (9) starts whenever the DAC would
-  clip, and its fixed point is the feedback actually applied. Where ``u_F`` alone is beyond
-  the range, ``u_K`` is the headroom (negative on the upper side), and the output is the limit.
-* Each mode is discretised exactly for the held error and held ``u_K`` of one sample: the
-  unsaturated mode is a double integrator; the saturated mode's ``λ² + k1 λ + k0`` has, with
-  the optimal tuning, a root at -1.16e5 rad/s (``1 - k1 τ_s = -1.34`` at 20 µs, so forward
-  Euler diverges), so the kernel uses its matrix exponential. The mode is the one at the
-  sample instant.
-* ``ρ = W_aa r`` is advanced exactly for a reference that is linear between samples (a
-  triangle is, away from its corners); the ``W_aa W_rc`` regression model is exact for
-  ``W_rc`` (held output) and linear-between-samples for ``W_aa``.
-
-Feed-forward (eq. 2)
---------------------
-``u_F = (r'' + √2 ω_c r' + ω_c² r) / (K_d K_a ω_c²)`` with ``ω_c`` the reconstruction cut-off
-and ``K_a`` the amplifier gain. The kernel sees only reference samples, so it takes ``r``,
-``r'`` and ``r''`` from the parabola through ``r_k, r_{k-1}, r_{k-2}`` at ``t_k + τ_s/2``,
-the middle of the sample the DAC holds ``u_k`` for: the hold then does not delay the
-feed-forward (exact for a ramp). The paper asks ``r ∈ C²``; on the rig's triangle (a corner
-in ``r'``) ``r''`` is a one-sample pulse of area ``Δr'`` at each corner, the sampled impulse,
-which turns ``W_rc``'s output around with the reference. ``K_d`` is the static gain from
-amplifier output to ADC volts (``β0/ω0²`` times the sensor gain, Sec. 2.3).
-
-Least squares for ``K_d``
--------------------------
-Scalar recursive least squares with forgetting factor ``λ`` on ``y_k = K_d φ_k``,
-``φ_k = K_a (W_aa W_rc u)_k`` (the static approximation ``y ≈ K_d u_a`` of Sec. 2.3 with the
-filters kept, so that their lag does not bias the estimate)::
-
-    g = P φ / (λ + φ P φ),   K_d += g (y - K_d φ),   P = min((1 - g φ) P / λ, P_max)
-
-``P`` starts at ``P_max``; the cap keeps ``P`` from growing without excitation. The estimate
-is projected onto ``[k_d_min, k_d_max]`` so that the feed-forward never changes sign.
-
-Linear model
-------------
-:func:`linear_model` is the unsaturated kernel as a discrete state space in ``[r_k, y_k]``
-for the stability check (``stability.CONTROLLER_MODELS``), with ``K_d`` frozen at the
-tuning's start value. The least squares only scales the feed-forward, a path from ``r``, and
-moves ``K_d`` slowly (a memory of ``1/(1 - λ)`` = 1e4 samples by default); the check reads the
-adaptive law with its parameter frozen.
-
-Bumpless retuning
------------------
-At a swap the new integrator states are chosen so that the new law, fed the last error and
-the last three reference samples, gives the output the old law would have given before
-limiting: ``u_F' - ς' = u_F - ς``. The double-integral contribution ``k_ii ∫∫ε`` carries over
-and ``∫ε`` takes up the rest (``∫∫ε`` does when the new ``k_i`` is 0). The ``K_d`` estimate and
-all filter states carry over.
+At a retune the integrators are set so that ``u_F' - ς' = u_F - ς`` (bumpless). The gains come
+from the linear analysis of ``pi2_analysis.py``; :func:`pi2_loop_for` is the rule that
+recomputes them for an estimate. ``docs/conditional_pi2.md`` has the readings of the paper
+settled here (the sign slip of eq. 6, ``μ``, ``β_K`` and the DAC range, the exact modes, the
+feed-forward's derivatives) and the measurements.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
-import numbers
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from nanopos_common.checks import positive
 from nanopos_common.jit import jit
 
-from .pi2 import Pi2Loop
+from . import pi2_analysis
+from .contract import ControlLaw
+from .pi2_analysis import Pi2Loop
+from .pi_common import DEFAULT_RANGE_V, check_model_tuning, output_range
 
-__all__ = ["PARAM_NAMES", "STATE_NAMES", "STATE_SIZE", "default_params", "params_from_loop",
-           "step", "bumpless", "linear_model", "filtered_reference", "saturation_recovery"]
+if TYPE_CHECKING:
+    from .retune import RigContext
+
+__all__ = ["LAW", "PARAM_NAMES", "PARAM_UNITS", "STATE_NAMES", "STATE_SIZE", "default_params",
+           "params_from_loop", "step", "bumpless", "linear_model", "filtered_reference",
+           "saturation_recovery", "tuning_rule", "pi2_loop_for", "PI2_K_P_RATIO",
+           "PI2_K_II_RATIO", "PI2_SENSOR_CUTOFF_HZ"]
 
 PARAM_NAMES = (
     "k_p", "k_i", "k_ii", "beta_k_v", "conditional", "u_min_v", "u_max_v", "sample_time_s",
@@ -112,6 +71,8 @@ and ``anti_aliasing_cutoff_rad_s`` (``W_aa`` of eq. 3). ``amplifier_gain``: ``K_
 ``estimate_k_d``: 1 to run the least squares, 0 to keep ``k_d_initial``.
 ``ls_forgetting_factor``: ``λ`` in (0, 1]. ``ls_covariance_max``: ``P_max`` (1/V²).
 """
+PARAM_UNITS = ("V/V", "V/(V s)", "V/(V s²)", "V", "0/1", "V", "V", "s", "rad/s", "rad/s", "V/V",
+               "0/1", "V/V", "V/V", "V/V", "0/1", "1", "1/V²")
 
 STATE_NAMES = (
     "started", "int_error_v_s", "int2_error_v_s2", "error_v", "r_prev_v", "r_prev2_v",
@@ -130,7 +91,6 @@ STATE_SIZE = len(STATE_NAMES)
 
 _SQRT2 = math.sqrt(2.0)
 _DEFAULT_SAMPLE_TIME_S = 20e-6  # seed 003, Sec. 2.2
-_DEFAULT_RANGE_V = 10.0  # the rig's default converters
 
 
 @jit
@@ -305,8 +265,8 @@ def filtered_reference(reference_v, cutoff_rad_s: float, sample_time_s: float) -
     reference_v = np.ascontiguousarray(reference_v, dtype=float)
     out = np.empty_like(reference_v)
     if reference_v.size:
-        _filter_reference(reference_v, _positive("cutoff_rad_s", cutoff_rad_s),
-                          _positive("sample_time_s", sample_time_s), out)
+        _filter_reference(reference_v, positive("cutoff_rad_s", cutoff_rad_s),
+                          positive("sample_time_s", sample_time_s), out)
     return out
 
 
@@ -339,8 +299,8 @@ def saturation_recovery(error_v, saturating, sample_time_s: float, band_v: float
     if error.shape != saturating.shape or error.ndim != 1:
         raise ValueError(f"error_v and saturating must be 1-D of one length, got "
                          f"{error.shape} and {saturating.shape}")
-    t = _positive("sample_time_s", sample_time_s)
-    band = _positive("band_v", band_v)
+    t = positive("sample_time_s", sample_time_s)
+    band = positive("band_v", band_v)
     edges = np.diff(saturating.astype(np.int8))
     ends = np.nonzero(edges == -1)[0] + 1
     starts = np.nonzero(edges == 1)[0] + 1
@@ -361,14 +321,6 @@ def saturation_recovery(error_v, saturating, sample_time_s: float, band_v: float
     return np.array(peaks), np.array(settling)
 
 
-def _positive(name: str, value, *, allow_zero: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) \
-            or not math.isfinite(value) or value < 0.0 or (value == 0.0 and not allow_zero):
-        raise ValueError(f"{name} must be a finite number {'>=' if allow_zero else '>'} 0, "
-                         f"got {value!r}")
-    return float(value)
-
-
 def _flag(name: str, value) -> float:
     if not isinstance(value, bool):
         raise ValueError(f"{name} must be a bool, got {value!r}")
@@ -378,7 +330,7 @@ def _flag(name: str, value) -> float:
 def default_params() -> np.ndarray:
     """The law switched off: no gains, no feed-forward, so ``u`` holds 0."""
     nyquist_rad_s = math.pi / _DEFAULT_SAMPLE_TIME_S
-    return np.array([0.0, 0.0, 0.0, 0.0, 1.0, -_DEFAULT_RANGE_V, _DEFAULT_RANGE_V,
+    return np.array([0.0, 0.0, 0.0, 0.0, 1.0, -DEFAULT_RANGE_V, DEFAULT_RANGE_V,
                      _DEFAULT_SAMPLE_TIME_S, nyquist_rad_s, nyquist_rad_s, 1.0, 0.0, 1.0, 0.5,
                      2.0, 0.0, 1.0, 0.0])
 
@@ -438,25 +390,20 @@ def params_from_loop(loop: Pi2Loop, *, sample_time_s: float, u_min_v: float, u_m
         raise ValueError("loop must have its filters (cutoff_hz); eqs. 2-3 invert and use them")
     if loop.k_p == 0.0 and (loop.k_i > 0.0 or loop.k_ii > 0.0):
         raise ValueError("loop.k_p must be > 0 with integral action (k1 = k_i/k_p, k0 = k_ii/k_p)")
-    t = _positive("sample_time_s", sample_time_s)
-    for name, value in (("u_min_v", u_min_v), ("u_max_v", u_max_v)):
-        if isinstance(value, bool) or not isinstance(value, numbers.Real) \
-                or not math.isfinite(value):
-            raise ValueError(f"{name} must be a finite number, got {value!r}")
-    if not u_min_v < u_max_v:
-        raise ValueError(f"the range needs u_min_v < u_max_v, got [{u_min_v!r}, {u_max_v!r}]")
-    beta_k = _positive("beta_k_v", beta_k_v)
-    k_a = _positive("amplifier_gain", amplifier_gain)
-    gain = _positive("sensor_gain_v_per_um", sensor_gain_v_per_um)
+    t = positive("sample_time_s", sample_time_s)
+    u_min_v, u_max_v = output_range(u_min_v, u_max_v)
+    beta_k = positive("beta_k_v", beta_k_v)
+    k_a = positive("amplifier_gain", amplifier_gain)
+    gain = positive("sensor_gain_v_per_um", sensor_gain_v_per_um)
     k_d = (loop.beta0 / loop.omega0_rad_s**2 * gain if k_d_initial is None
-           else _positive("k_d_initial", k_d_initial))
-    spread = _positive("k_d_range", k_d_range)
+           else positive("k_d_initial", k_d_initial))
+    spread = positive("k_d_range", k_d_range)
     if spread < 1.0:
         raise ValueError(f"k_d_range must be >= 1, got {k_d_range!r}")
-    forgetting = _positive("ls_forgetting_factor", ls_forgetting_factor)
+    forgetting = positive("ls_forgetting_factor", ls_forgetting_factor)
     if forgetting > 1.0:
         raise ValueError(f"ls_forgetting_factor must be in (0, 1], got {ls_forgetting_factor!r}")
-    cov = _positive("ls_covariance_max", ls_covariance_max, allow_zero=True)
+    cov = positive("ls_covariance_max", ls_covariance_max, allow_zero=True)
     cutoff_rad_s = 2.0 * math.pi * loop.cutoff_hz
     if loop.cutoff_hz > 0.5 / t:
         raise ValueError(f"loop.cutoff_hz {loop.cutoff_hz!r} is above the Nyquist frequency "
@@ -527,11 +474,7 @@ def linear_model(params: np.ndarray, sample_time_s: float):
     k_p, k_i, k_ii = params[0], params[1], params[2]
     u_lo, u_hi, t = params[5], params[6], params[7]
     w_rc, w_aa, k_a = params[8], params[9], params[10]
-    if not math.isclose(t, sample_time_s, rel_tol=1e-9):
-        raise ValueError(f"tuning was made for sample_time_s={t!r}, the rig runs at "
-                         f"{sample_time_s!r}")
-    if not u_lo < u_hi:
-        raise ValueError(f"output range needs u_min_v < u_max_v, got [{u_lo!r}, {u_hi!r}]")
+    check_model_tuning(t, sample_time_s, u_lo, u_hi)
     for name, w in (("reconstruction_cutoff_rad_s", w_rc), ("anti_aliasing_cutoff_rad_s", w_aa)):
         if not 0.0 < w <= math.pi / t:
             raise ValueError(f"{name} must be in (0, {math.pi / t!r}], got {w!r}")
@@ -607,3 +550,120 @@ def bumpless(old_params: np.ndarray, new_params: np.ndarray, state: np.ndarray) 
     new_state[_K_D] = min(max(state[_K_D], new_params[13]), new_params[14])
     new_state[_COV] = min(state[_COV], new_params[17])
     return new_state
+
+
+# --- the tuning rule (seed 003, Sec. 4, recomputed for an estimate) ---------------------------
+
+PI2_SENSOR_CUTOFF_HZ = 100e3
+"""The sensor of seed 003, eq. (11) (the ADE 6810 probe, Sec. 4.1) that ``k_p*`` refers to."""
+
+_TABLE_1 = (0.0139, 2.0 * math.pi * 781.0, 2.36e6)  # seed 003: zeta, omega0 (rad/s), beta0
+
+PI2_K_P_RATIO = 0.1 / pi2_analysis.proportional_gain_limit(*_TABLE_1, PI2_SENSOR_CUTOFF_HZ)
+"""Sec. 4.4's ``k_p = 0.1`` V/µm as a fraction of the Table 1 stage's ``k_p*`` (eq. 12)."""
+
+PI2_K_II_RATIO = 5.7e6 * _TABLE_1[2] / _TABLE_1[1] ** 2 / (2.0 * math.pi * 850.0) ** 2
+"""Sec. 4.4's ``k_ii = 5.7e6`` with the filters at 850 Hz (Fig. 3) as ``k_ii K_d / ω_c²``,
+``K_d = β0/ω0²`` of Table 1: 0.0196, so the double integral's loop gain ``k_ii K_d / ω²`` is 1
+at 0.14 ``ω_c``."""
+
+_MARGIN_SCAN = np.logspace(-2.0, 3.0, 31)  # k_i / k_i*, steps of 47 %
+
+
+def _integral_gain_margin(loop: Pi2Loop) -> float:
+    """Sec. 4.4's integral margin at ``loop.cutoff_hz``: ``pi2_analysis.integral_gain_margin``
+    on a 31-point scan of 1e-2 to 1e3 times ``k_i*`` instead of its 321 points, the first
+    stable-to-unstable step refined by Brent; 0 or inf as there."""
+    k_i_star = pi2_analysis.integral_gain_limit(loop.zeta, loop.omega0_rad_s, loop.beta0)
+
+    def abscissa(k_i):
+        return pi2_analysis.spectral_abscissa_rad_s(dataclasses.replace(loop, k_i=float(k_i)))
+
+    previous = 0.0
+    for k_i in k_i_star * _MARGIN_SCAN:
+        if abscissa(k_i) >= 0.0:
+            if previous == 0.0:
+                return 0.0
+            import scipy.optimize  # here: the launcher validates scenarios without it
+
+            return scipy.optimize.brentq(abscissa, previous, k_i, xtol=1e-12, rtol=1e-12)
+        previous = k_i
+    return math.inf
+
+
+def pi2_loop_for(omega_n_rad_s: float, zeta: float, sigma: float, *, cutoff_hz: float | None,
+                 sample_time_s: float) -> Pi2Loop:
+    """The seed 003 Sec. 4 PI² tuning for a one-mode estimate and given Butterworth filters.
+
+    With ``β0 = sigma**2`` (eq. 1; DAC volts to ADC volts, so the gains act on ADC volts)
+    and ``K_d = β0 / ω0²``:
+
+    * ``k_p = PI2_K_P_RATIO · k_p*``, ``k_p*`` of eq. (12) for the sensor of Sec. 4.1;
+    * ``k_ii = PI2_K_II_RATIO · ω_c² / K_d``, tied to the filters rather than to ``k_i*``
+      (eq. 13, ``∝ ζ``): with the filters near the mode they, not the stage's damping, set
+      the loop, and the eq. (14) optimum ``k_i`` is the same for any ``ζ`` (7.55-7.58
+      Table 1 ``k_i*`` for ``ζ`` from 0.005 to 0.028, ``docs/conditional_pi2.md``);
+    * ``k_i`` the eq. (14) argmin along ``k_i`` at that ``k_ii`` (one row of Fig. 3) over
+      ``(0, k_i margin]``, the margin of the PI loop ``(k_p, k_i)`` at the cut-off
+      (Sec. 4.4): 7.57 ``k_i*`` on Table 1 with the filters at 849.8 Hz (the paper's
+      hand-picked 8.4 is not the argmin, ``docs/pi2.md``).
+
+    On Table 1 this is the paper's ``k_p = 0.1`` and, at 850 Hz, ``k_ii = 5.7e6``; every gain
+    scales with ``1 / K_d`` when the stage's gain changes.
+
+    Parameters
+    ----------
+    omega_n_rad_s, zeta, sigma : float
+        The estimate (seed 000, eq. 1): ``ω0``, ``ζ``, ``σ`` with ``β0 = σ²``.
+    cutoff_hz : float or None
+        The cut-off of both filters (Table 2); ``None`` takes the Sec. 4.4 optimum for the
+        PI loop ``(k_p, k_i*)``, searched up to the Nyquist frequency.
+    sample_time_s : float
+        Sets the Nyquist frequency, the upper end of the eq. (14) grid.
+
+    Returns
+    -------
+    pi2_analysis.Pi2Loop
+
+    Raises
+    ------
+    ValueError
+        If the estimate is not a valid stage (``pi2_analysis.Pi2Loop``), the PI loop has no
+        finite integral margin, or no ``k_i`` in it gives a stable PI² loop.
+    """
+    beta0 = sigma * sigma
+    k_d = beta0 / omega_n_rad_s**2
+    k_i_star = pi2_analysis.integral_gain_limit(zeta, omega_n_rad_s, beta0)
+    k_p = PI2_K_P_RATIO * pi2_analysis.proportional_gain_limit(zeta, omega_n_rad_s, beta0,
+                                                               PI2_SENSOR_CUTOFF_HZ)
+    nyquist_hz = 0.5 / sample_time_s
+    pi_loop = Pi2Loop(zeta, omega_n_rad_s, beta0, cutoff_hz or nyquist_hz, k_p, k_i_star)
+    if cutoff_hz is None:
+        best_hz, _ = pi2_analysis.optimal_cutoff_hz(pi_loop, max_cutoff_hz=nyquist_hz)
+        pi_loop = dataclasses.replace(pi_loop, cutoff_hz=best_hz)
+    k_i_margin = _integral_gain_margin(pi_loop)
+    if not 0.0 < k_i_margin < math.inf:
+        raise ValueError(f"the PI loop at {pi_loop.cutoff_hz:.1f} Hz has no finite integral "
+                         f"margin ({k_i_margin!r})")
+    cutoff_rad_s = 2.0 * math.pi * pi_loop.cutoff_hz
+    row = dataclasses.replace(pi_loop, k_ii=PI2_K_II_RATIO * cutoff_rad_s**2 / k_d)
+    k_i = pi2_analysis.optimal_integral_gain(
+        row, k_i_max=k_i_margin, frequency_hz=pi2_analysis.objective_frequencies_hz(nyquist_hz))
+    return dataclasses.replace(row, k_i=k_i)
+
+
+def tuning_rule(omega_n_rad_s: float, zeta: float, sigma: float, rig: RigContext) -> np.ndarray:
+    """The ``pi2`` tuning for the rig's filters (the Sec. 4.4 optimum where it has none)."""
+    rc_hz, aa_hz = rig.reconstruction_cutoff_hz, rig.anti_aliasing_cutoff_hz
+    if not math.isclose(rc_hz, aa_hz, rel_tol=1e-9):
+        raise ValueError(f"pi2 needs equal reconstruction and anti-aliasing cut-offs (seed 003, "
+                         f"Sec. 2.2), got {rc_hz:g} and {aa_hz:g} Hz")
+    loop = pi2_loop_for(omega_n_rad_s, zeta, sigma, cutoff_hz=rc_hz or None,
+                        sample_time_s=rig.sample_time_s)
+    return params_from_loop(loop, sample_time_s=rig.sample_time_s, u_min_v=rig.dac_min_v,
+                            u_max_v=rig.dac_max_v, beta_k_v=rig.beta_k_v)
+
+
+LAW = ControlLaw(name="pi2", law_id=5, param_names=PARAM_NAMES, param_units=PARAM_UNITS,
+                 state_size=STATE_SIZE, default_params=default_params, step=step,
+                 linear_model=linear_model, tuning_rule=tuning_rule, bumpless=bumpless)

@@ -1,4 +1,5 @@
-"""Linear PI / PI² loop analysis of seed 003 (Eielsen et al., PI²-controller ... optimal tuning).
+"""The linear PI / PI² loop analysis of seed 003 (Eielsen et al., PI²-controller ... optimal
+tuning): gain limits, optimal cut-off, eq. (14) tuning, margins, bandwidth.
 
 The unsaturated conditional-integrator controller of the paper is the PI² law of eq. (8),
 ``u = k_p e + k_i ∫e + k_ii ∫∫e`` with ``e = ρ - v``. This module analyses the loop it closes
@@ -18,19 +19,10 @@ Units follow Table 1: displacement in µm, control in V, so ``beta0`` is in µm/
 ``k_p`` in V/µm, ``k_i`` in V/(µm s) and ``k_ii`` in V/(µm s²). Frequencies are in Hz at the
 edges (cut-offs, grids, results) and rad/s inside.
 
-Readings of the paper settled here (see ``docs/pi2.md`` for the evidence):
-
-* ``k_p = 0.1`` in Sec. 4.4 is the absolute gain 0.1 V/µm (0.28 % of ``k_p*`` = 36.3 V/µm
-  on the seed 003 stage), not ``0.1 k_p*``, which would put the optimum at 374 Hz.
-* The sensor of eq. (11) enters ``k_p*`` of eq. (12) only; the Sec. 4.4 loop is stage plus
-  the two filters (the paper's order-eight loop for PI²).
-* The loop is analysed in continuous time; the sampling period enters only through the
-  Nyquist frequency ``f_n = 0.5 / sample_time_s``, which is the nominal filter cut-off,
-  the upper end of the cut-off search and of the eq. (14) grid.
-* Eq. (14) is the mean of ``(1 - |M(j 2π f)|)**2`` over a log-spaced grid of
-  :data:`OBJECTIVE_POINTS` frequencies from :data:`OBJECTIVE_LOWER_HZ` to ``f_n``, i.e. a
-  squared L2 norm per unit log-frequency. A linear grid moves the optimum (7.47 -> 7.75 k_i*
-  on the seed 003 stage).
+The kernel that runs this law in the rig is ``pi2_law.py``. ``docs/pi2.md`` has the readings
+of the paper settled here (``k_p = 0.1`` as 0.1 V/µm, the sensor left out of the Sec. 4.4
+loop, the sampling period entering only through the Nyquist frequency, eq. (14) on a
+log-spaced grid) with their evidence.
 """
 from __future__ import annotations
 
@@ -40,6 +32,8 @@ from typing import NamedTuple
 
 import numpy as np
 from scipy import optimize
+
+from nanopos_common.checks import positive
 
 __all__ = [
     "OBJECTIVE_LOWER_HZ",
@@ -74,27 +68,16 @@ _BUTTERWORTH_ZETA = 1.0 / math.sqrt(2.0)  # Table 2
 _SCAN_HZ = np.logspace(-2.0, 8.0, 20001)  # frequency scan for crossovers and bandwidth
 
 
-def _number(name: str, value, *, strict: bool = True) -> float:
-    """``value`` as a float; ValueError naming ``name`` unless finite and > 0 (>= 0 if not
-    ``strict``)."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{name} must be a number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value) or (value <= 0.0 if strict else value < 0.0):
-        raise ValueError(f"{name} must be a finite number {'>' if strict else '>='} 0, "
-                         f"got {value!r}")
-    return value
-
-
 def _zeta(name: str, value) -> float:
-    value = _number(name, value)
+    value = positive(name, value)
     if not value < 1.0:
         raise ValueError(f"{name} must be in (0, 1), got {value!r}")
     return value
 
 
-def _optional_positive(name: str, value) -> float | None:
-    return None if value is None else _number(name, value)
+def _optional(name: str, value) -> float | None:
+    """``None`` (the block left out) or a cut-off > 0."""
+    return None if value is None else positive(name, value)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -133,14 +116,14 @@ class Pi2Loop:
     def __post_init__(self):
         checked = {
             "zeta": _zeta("zeta", self.zeta),
-            "omega0_rad_s": _number("omega0_rad_s", self.omega0_rad_s),
-            "beta0": _number("beta0", self.beta0),
-            "cutoff_hz": _optional_positive("cutoff_hz", self.cutoff_hz),
-            "k_p": _number("k_p", self.k_p, strict=False),
-            "k_i": _number("k_i", self.k_i, strict=False),
-            "k_ii": _number("k_ii", self.k_ii, strict=False),
-            "sensor_cutoff_hz": _optional_positive("sensor_cutoff_hz", self.sensor_cutoff_hz),
-            "delay_s": _number("delay_s", self.delay_s, strict=False),
+            "omega0_rad_s": positive("omega0_rad_s", self.omega0_rad_s),
+            "beta0": positive("beta0", self.beta0),
+            "cutoff_hz": _optional("cutoff_hz", self.cutoff_hz),
+            "k_p": positive("k_p", self.k_p, allow_zero=True),
+            "k_i": positive("k_i", self.k_i, allow_zero=True),
+            "k_ii": positive("k_ii", self.k_ii, allow_zero=True),
+            "sensor_cutoff_hz": _optional("sensor_cutoff_hz", self.sensor_cutoff_hz),
+            "delay_s": positive("delay_s", self.delay_s, allow_zero=True),
         }
         for name, value in checked.items():
             object.__setattr__(self, name, value)
@@ -171,17 +154,17 @@ def proportional_gain_limit(zeta, omega0_rad_s, beta0, sensor_cutoff_hz) -> floa
     ``ω_c = 2π sensor_cutoff_hz`` (Routh-Hurwitz on the third-order loop).
     """
     zeta = _zeta("zeta", zeta)
-    w0 = _number("omega0_rad_s", omega0_rad_s)
-    beta0 = _number("beta0", beta0)
-    wc = 2.0 * math.pi * _number("sensor_cutoff_hz", sensor_cutoff_hz)
+    w0 = positive("omega0_rad_s", omega0_rad_s)
+    beta0 = positive("beta0", beta0)
+    wc = 2.0 * math.pi * positive("sensor_cutoff_hz", sensor_cutoff_hz)
     return 2.0 * zeta * w0 * (w0**2 + 2.0 * zeta * w0 * wc + wc**2) / (wc * beta0)
 
 
 def integral_gain_limit(zeta, omega0_rad_s, beta0) -> float:
     """Eq. (13): largest stable ``k_i`` of a pure I loop around eq. (1), ``2 ζ ω0³ / β0``."""
     zeta = _zeta("zeta", zeta)
-    w0 = _number("omega0_rad_s", omega0_rad_s)
-    beta0 = _number("beta0", beta0)
+    w0 = positive("omega0_rad_s", omega0_rad_s)
+    beta0 = positive("beta0", beta0)
     return 2.0 * zeta * w0**3 / beta0
 
 
@@ -379,8 +362,8 @@ def bandwidth_hz(loop: Pi2Loop) -> float:
 def objective_frequencies_hz(upper_hz, *, lower_hz=OBJECTIVE_LOWER_HZ,
                              points=OBJECTIVE_POINTS) -> np.ndarray:
     """Default eq. (14) grid: ``points`` log-spaced frequencies, ``lower_hz`` to ``upper_hz``."""
-    upper_hz = _number("upper_hz", upper_hz)
-    lower_hz = _number("lower_hz", lower_hz)
+    upper_hz = positive("upper_hz", upper_hz)
+    lower_hz = positive("lower_hz", lower_hz)
     if not lower_hz < upper_hz:
         raise ValueError(f"lower_hz must be < upper_hz ({upper_hz!r}), got {lower_hz!r}")
     if isinstance(points, bool) or not isinstance(points, int) or points < 2:
@@ -433,8 +416,8 @@ def optimal_cutoff_hz(loop: Pi2Loop, *, max_cutoff_hz, min_cutoff_hz=1.0):
     -------
     cutoff_hz, spectral_abscissa_rad_s : float
     """
-    lo = _number("min_cutoff_hz", min_cutoff_hz)
-    hi = _number("max_cutoff_hz", max_cutoff_hz)
+    lo = positive("min_cutoff_hz", min_cutoff_hz)
+    hi = positive("max_cutoff_hz", max_cutoff_hz)
     if not lo < hi:
         raise ValueError(f"min_cutoff_hz must be < max_cutoff_hz ({hi!r}), got {lo!r}")
 
@@ -475,7 +458,7 @@ def optimal_integral_gain(loop: Pi2Loop, *, k_i_max, frequency_hz) -> float:
     scan of ``(0, k_i_max]``, then bounded Brent around the best point. ValueError if no
     ``k_i`` in the interval gives a stable loop.
     """
-    k_i_max = _number("k_i_max", k_i_max)
+    k_i_max = positive("k_i_max", k_i_max)
 
     def objective(k_i):
         return flatness_objective(dataclasses.replace(loop, k_i=float(k_i)), frequency_hz)
@@ -580,15 +563,15 @@ def analyze(zeta, omega0_rad_s, beta0, *, sample_time_s=20e-6, k_p=0.1, sensor_c
         bool, or no stable ``k_i`` exists at the optimal cut-off.
     """
     zeta = _zeta("zeta", zeta)
-    omega0_rad_s = _number("omega0_rad_s", omega0_rad_s)
-    beta0 = _number("beta0", beta0)
-    sample_time_s = _number("sample_time_s", sample_time_s)
-    k_p = _number("k_p", k_p)
-    sensor_cutoff_hz = _number("sensor_cutoff_hz", sensor_cutoff_hz)
-    pi2_k_i_ratio = _number("pi2_k_i_ratio", pi2_k_i_ratio)
-    pi2_k_ii = _number("pi2_k_ii", pi2_k_ii)
-    nominal_k_i_ratio = _number("nominal_k_i_ratio", nominal_k_i_ratio)
-    nominal_k_ii = _number("nominal_k_ii", nominal_k_ii)
+    omega0_rad_s = positive("omega0_rad_s", omega0_rad_s)
+    beta0 = positive("beta0", beta0)
+    sample_time_s = positive("sample_time_s", sample_time_s)
+    k_p = positive("k_p", k_p)
+    sensor_cutoff_hz = positive("sensor_cutoff_hz", sensor_cutoff_hz)
+    pi2_k_i_ratio = positive("pi2_k_i_ratio", pi2_k_i_ratio)
+    pi2_k_ii = positive("pi2_k_ii", pi2_k_ii)
+    nominal_k_i_ratio = positive("nominal_k_i_ratio", nominal_k_i_ratio)
+    nominal_k_ii = positive("nominal_k_ii", nominal_k_ii)
     for name, flag in (("sensor_in_loop", sensor_in_loop), ("zoh_in_loop", zoh_in_loop)):
         if not isinstance(flag, bool):
             raise ValueError(f"{name} must be a bool, got {flag!r}")

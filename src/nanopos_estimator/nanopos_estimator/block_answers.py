@@ -1,10 +1,10 @@
-"""Block-by-block estimation as the estimator node does it, without ROS.
+"""An estimator's answer to each of the rig's blocks, as the estimator node gives it, no ROS.
 
 ``BlockEstimator.answer(block)`` takes one sensor block and returns the one ``Answer`` the node
-publishes for it. It re-initiates the estimator on a gap in ``first_sample``, on a change of
-``mode``, on a block whose arrays differ in length (or are empty), and on ``reset``; the
-estimator itself re-initiates on non-finite samples. An accepted estimate that is not finite
-and positive is never reported as converged.
+publishes for it (the node and ``nanopos_bringup.pipeline`` both use it). It re-initiates the
+estimator on a gap in ``first_sample``, on a change of ``mode``, on a block whose arrays differ
+in length (or are empty), and on ``reset``; the estimator itself re-initiates on non-finite
+samples. An accepted estimate that is not finite and positive is never reported as converged.
 """
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .estimator_settings import make_estimator
+from .methods import make_estimator
 
 __all__ = ["Answer", "BlockEstimator"]
 
@@ -41,7 +41,8 @@ class Answer:
 
 
 class BlockEstimator:
-    """The estimator of ``method`` with ``settings``, fed sensor blocks in order."""
+    """The estimator of ``method`` (a name of ``methods.METHODS``) with ``settings``, fed
+    sensor blocks in order."""
 
     def __init__(self, method: str, settings: Mapping[str, Any]):
         self.method = method

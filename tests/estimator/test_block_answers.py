@@ -3,7 +3,7 @@ blocks and non-finite samples; nothing non-finite is ever reported as converged.
 import numpy as np
 import pytest
 
-from nanopos_estimator.blocks import BlockEstimator
+from nanopos_estimator.block_answers import BlockEstimator
 from nanopos_plant.daq import Converter, DaqChain
 from nanopos_plant.presets import load_plant
 from nanopos_plant.reference import Step

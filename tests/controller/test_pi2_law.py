@@ -1,5 +1,6 @@
-"""Conditional-integrator PI² of seed 003 (eqs. 2-10): kernel arithmetic, feed-forward, K_d
-least squares, anti-windup and bumpless retuning on the seed 003 stage in the rig's loop."""
+"""The PI² law, conditional-integrator PI² of seed 003 (eqs. 2-10): kernel arithmetic,
+feed-forward, K_d least squares and anti-windup on the seed 003 stage in the rig's loop. The law
+contract (kernel = linear model, default tuning, sample time, bumpless) is ``test_laws.py``."""
 import dataclasses
 import math
 
@@ -8,8 +9,7 @@ import pytest
 import scipy.linalg
 import scipy.signal
 
-from nanopos_controller import conditional_pi2 as cpi2
-from nanopos_controller import kernels, pi2
+from nanopos_controller import pi2_analysis, pi2_law
 from nanopos_plant.daq import Converter, DaqChain
 from nanopos_plant.presets import load_plant
 from nanopos_plant.reference import Triangle
@@ -21,18 +21,18 @@ MODE = STAGE.modes[0]
 K_D = MODE.sigma**2 / MODE.omega_n_rad_s**2  # β0/ω0², Sec. 2.3
 WIDE_V = 15.0  # a DAC range the 1 µm references never reach
 BAND_V = 0.01  # settled: within 10 nm (1 % of the amplitude)
-P = {name: i for i, name in enumerate(cpi2.PARAM_NAMES)}
-S = {name: i for i, name in enumerate(cpi2.STATE_NAMES)}
+P = {name: i for i, name in enumerate(pi2_law.PARAM_NAMES)}
+S = {name: i for i, name in enumerate(pi2_law.STATE_NAMES)}
 
 
 @pytest.fixture(scope="module")
 def analysis():
-    return pi2.analyze(MODE.zeta, MODE.omega_n_rad_s, MODE.sigma**2)
+    return pi2_analysis.analyze(MODE.zeta, MODE.omega_n_rad_s, MODE.sigma**2)
 
 
 def _params(loop, limit_v=WIDE_V, **kwargs):
     kwargs.setdefault("beta_k_v", 2.0)
-    return cpi2.params_from_loop(loop, sample_time_s=SAMPLE_TIME_S, u_min_v=-limit_v,
+    return pi2_law.params_from_loop(loop, sample_time_s=SAMPLE_TIME_S, u_min_v=-limit_v,
                                  u_max_v=limit_v, **kwargs)
 
 
@@ -46,7 +46,7 @@ def _run(loop, params, reference, duration_s, *, limit_v=WIDE_V):
     """The block, the error ``ρ - y`` the controller acts on (ADC volts = µm) and the loop."""
     rig = _loop(loop, params, reference, limit_v=limit_v)
     block = rig.run_block(int(round(duration_s / SAMPLE_TIME_S)))
-    rho = cpi2.filtered_reference(block.reference, params[P["anti_aliasing_cutoff_rad_s"]],
+    rho = pi2_law.filtered_reference(block.reference, params[P["anti_aliasing_cutoff_rad_s"]],
                                   SAMPLE_TIME_S)
     return block, rho - block.sensor_v, rig
 
@@ -56,7 +56,7 @@ def _run(loop, params, reference, duration_s, *, limit_v=WIDE_V):
 def test_params_from_loop_maps_the_analysis(analysis):
     loop = analysis.pi2_loop
     params = _params(loop, sensor_gain_v_per_um=2.0, amplifier_gain=20.0)
-    assert params.shape == (len(cpi2.PARAM_NAMES),)
+    assert params.shape == (len(pi2_law.PARAM_NAMES),)
     assert params[P["k_p"]] == pytest.approx(loop.k_p / 2.0)
     assert params[P["k_i"]] == pytest.approx(loop.k_i / 2.0)
     assert params[P["k_ii"]] == pytest.approx(loop.k_ii / 2.0)
@@ -89,20 +89,12 @@ def test_params_from_loop_refuses_invalid_input(analysis, change, name):
     kwargs = dict(sample_time_s=SAMPLE_TIME_S, u_min_v=-10.0, u_max_v=10.0, beta_k_v=1.0)
     kwargs.update(change)
     with pytest.raises(ValueError, match=name):
-        cpi2.params_from_loop(loop, **kwargs)
+        pi2_law.params_from_loop(loop, **kwargs)
 
 
 def test_params_from_loop_refuses_unknown_keywords(analysis):
     with pytest.raises(TypeError):
         _params(analysis.pi2_loop, mu=1.0)
-
-
-def test_default_params_hold_the_output_at_zero():
-    params = cpi2.default_params()
-    assert params.shape == (len(cpi2.PARAM_NAMES),)
-    state = np.zeros(cpi2.STATE_SIZE)
-    outputs = [cpi2.step(params, state, r, y) for r, y in [(0.3, 0.0), (0.5, -0.2), (1.0, 0.4)]]
-    assert outputs == [0.0, 0.0, 0.0]
 
 
 # --- kernel arithmetic -----------------------------------------------------------------------
@@ -116,7 +108,7 @@ def test_filtered_reference_is_w_aa_of_the_linearly_interpolated_reference():
     butterworth = scipy.signal.lti([cutoff_rad_s**2], [1.0, math.sqrt(2) * cutoff_rad_s,
                                                        cutoff_rad_s**2])
     _, expected, _ = scipy.signal.lsim(butterworth, reference, time_s, interp=True)
-    ours = cpi2.filtered_reference(reference, cutoff_rad_s, SAMPLE_TIME_S)
+    ours = pi2_law.filtered_reference(reference, cutoff_rad_s, SAMPLE_TIME_S)
     assert np.max(np.abs(ours - expected)) < 1e-9 * np.max(np.abs(expected))
 
 
@@ -126,8 +118,8 @@ def test_feedforward_inverts_the_reconstruction_filter_without_the_hold_delay(an
     params = _params(loop, limit_v=100.0, estimate_k_d=False, amplifier_gain=2.0)
     slope_v_s = 200.0  # the 50 Hz, 1 µm triangle's flank
     reference = slope_v_s * np.arange(2000) * SAMPLE_TIME_S
-    state = np.zeros(cpi2.STATE_SIZE)
-    u = np.array([cpi2.step(params, state, r, 0.0) for r in reference])
+    state = np.zeros(pi2_law.STATE_SIZE)
+    u = np.array([pi2_law.step(params, state, r, 0.0) for r in reference])
     w = params[P["reconstruction_cutoff_rad_s"]]
     a_d, b_d, c_d, _, _ = scipy.signal.cont2discrete(
         (np.array([[0.0, 1.0], [-w * w, -math.sqrt(2) * w]]), np.array([[0.0], [w * w]]),
@@ -148,8 +140,8 @@ def test_unsaturated_mode_is_the_pi2_law_of_eq_8(analysis):
     params = _params(analysis.pi2_loop, feedforward=False, estimate_k_d=False, beta_k_v=100.0)
     k_p, k_i, k_ii = params[P["k_p"]], params[P["k_i"]], params[P["k_ii"]]
     error = np.random.default_rng(7).normal(0.0, 1e-3, 400)
-    state = np.zeros(cpi2.STATE_SIZE)
-    u = np.array([cpi2.step(params, state, 0.0, e) for e in error])
+    state = np.zeros(pi2_law.STATE_SIZE)
+    u = np.array([pi2_law.step(params, state, 0.0, e) for e in error])
     k = np.arange(error.size)
     integral = SAMPLE_TIME_S * np.concatenate([[0.0], np.cumsum(error)[:-1]])
     double = np.array([SAMPLE_TIME_S**2 * np.sum((n - np.arange(n) - 0.5) * error[:n]) for n in k])
@@ -165,9 +157,9 @@ def test_saturated_mode_is_the_exact_flow_of_eq_9_where_forward_euler_diverges(a
     a = np.array([[0.0, 1.0], [-k0, -k1]])  # (∫∫ε, ∫ε) in the saturated mode
     euler = np.eye(2) + SAMPLE_TIME_S * a
     assert np.max(np.abs(np.linalg.eigvals(euler))) > 1.3  # forward Euler would diverge
-    state = np.zeros(cpi2.STATE_SIZE)
+    state = np.zeros(pi2_law.STATE_SIZE)
     error_v = 0.5  # the output 0.5 µm above the reference: u_K pinned at -beta_K
-    u = [cpi2.step(params, state, 0.0, error_v) for _ in range(10)]
+    u = [pi2_law.step(params, state, 0.0, error_v) for _ in range(10)]
     assert u[-1] == -1.0
     # exact flow of x' = A x + [0, -u_K / k_p] over one sample, from the kernel's own state
     augmented = np.zeros((3, 3))
@@ -176,13 +168,13 @@ def test_saturated_mode_is_the_exact_flow_of_eq_9_where_forward_euler_diverges(a
     flow = scipy.linalg.expm(augmented * SAMPLE_TIME_S)
     for _ in range(50):
         x = np.array([state[S["int2_error_v_s2"]], state[S["int_error_v_s"]], 1.0 / k_p])
-        assert cpi2.step(params, state, 0.0, error_v) == -1.0
+        assert pi2_law.step(params, state, 0.0, error_v) == -1.0
         expected = flow @ x
         ours = np.array([state[S["int2_error_v_s2"]], state[S["int_error_v_s"]]])
         assert np.allclose(ours, expected[:2], rtol=1e-9, atol=1e-18)
     # and it settles on the fixed point of Sec. 3: k_ii ∫∫ε = -u_K = beta_K, ∫ε = 0
     for _ in range(5000):
-        cpi2.step(params, state, 0.0, error_v)
+        pi2_law.step(params, state, 0.0, error_v)
     assert k_ii * state[S["int2_error_v_s2"]] == pytest.approx(1.0, rel=1e-9)
     assert abs(k_i * state[S["int_error_v_s"]]) < 1e-9
 
@@ -191,37 +183,11 @@ def test_saturated_mode_is_the_exact_flow_of_eq_9_where_forward_euler_diverges(a
 def test_output_stays_in_the_dac_range(analysis, conditional):
     params = _params(analysis.pi2_loop, limit_v=3.0, conditional=conditional, beta_k_v=5.0)
     rng = np.random.default_rng(11)
-    state = np.zeros(cpi2.STATE_SIZE)
-    u = np.array([cpi2.step(params, state, r, y) for r, y in
+    state = np.zeros(pi2_law.STATE_SIZE)
+    u = np.array([pi2_law.step(params, state, r, y) for r, y in
                   zip(np.cumsum(rng.normal(0, 0.01, 3000)), rng.normal(0, 0.3, 3000))])
     assert np.all((u >= -3.0) & (u <= 3.0))
     assert np.any(u == 3.0) and np.any(u == -3.0)
-
-
-def test_bumpless_reproduces_the_next_output(analysis):
-    old = _params(analysis.pi2_loop, k_d_initial=K_D / 0.9, estimate_k_d=False)
-    new_loop = dataclasses.replace(analysis.pi2_loop, k_p=0.2, k_i=0.5 * analysis.pi2_loop.k_i,
-                                   k_ii=0.7 * analysis.pi2_loop.k_ii)
-    new = _params(new_loop, k_d_initial=K_D / 0.9, estimate_k_d=False)
-    new[P["reconstruction_cutoff_rad_s"]] *= 0.8  # the feed-forward changes too
-    time_s = np.arange(3001) * SAMPLE_TIME_S
-    reference = Triangle(1.0, 5.0).evaluate(time_s)
-    rho = cpi2.filtered_reference(reference, old[P["anti_aliasing_cutoff_rad_s"]], SAMPLE_TIME_S)
-    measured = rho + 5e-4 * np.sin(2 * np.pi * 50.0 * time_s)  # ε: 0.5 nm at 50 Hz
-    state = np.zeros(cpi2.STATE_SIZE)
-    for r, y in zip(reference[:-1], measured[:-1]):  # ∫∫ε builds up to about 0.5 V
-        assert abs(cpi2.step(old, state, r, y)) < 10.0
-    r_next, y_next = reference[-1], measured[-1]
-    expected = cpi2.step(old, state.copy(), r_next, y_next)
-    assert old[P["k_ii"]] * state[S["int2_error_v_s2"]] > 0.3
-    # equal up to what the newest sample adds differently: (k_p' - k_p) Δε and the change of
-    # the feed-forward difference, against about 4e-3 V per sample of the flank itself
-    assert cpi2.step(new, cpi2.bumpless(old, new, state), r_next, y_next) == \
-        pytest.approx(expected, abs=1e-5)
-    assert abs(cpi2.step(new, state.copy(), r_next, y_next) - expected) > 0.05
-    before = state.copy()
-    cpi2.bumpless(old, new, state)
-    assert np.array_equal(state, before)  # the old state is left alone
 
 
 def test_saturation_recovery_reads_peaks_and_settling():
@@ -231,7 +197,7 @@ def test_saturation_recovery_reads_peaks_and_settling():
     error[20:25] = [0.5, 0.3, 0.2, 0.05, 0.02]
     error[70:100] = 0.5 * np.cos(np.arange(30))  # still ringing when saturation returns
     error[110:] = 1.0  # the tail after the last stretch is no window
-    peaks, settling = cpi2.saturation_recovery(error, saturating, 1e-3, 0.03)
+    peaks, settling = pi2_law.saturation_recovery(error, saturating, 1e-3, 0.03)
     assert peaks == pytest.approx([0.5, 0.5])
     assert settling[0] == pytest.approx(4e-3)
     assert math.isnan(settling[1])
@@ -294,7 +260,7 @@ def test_conditional_integrators_remove_the_windup(analysis, triangle_5hz, fract
         params = _params(loop, limit_v=limit_v, conditional=conditional)
         block, error, _ = _run(loop, params, Triangle(1.0, 5.0), 0.3, limit_v=limit_v)
         assert np.max(np.abs(block.actuator_v)) <= limit_v
-        results[conditional] = cpi2.saturation_recovery(error, saturating, SAMPLE_TIME_S, BAND_V)
+        results[conditional] = pi2_law.saturation_recovery(error, saturating, SAMPLE_TIME_S, BAND_V)
         print(fraction, "conditional" if conditional else "plain", results[conditional])
     plain_peaks, plain_settling = results[False]
     peaks, settling = results[True]
@@ -316,38 +282,12 @@ def test_the_dac_range_in_the_tuning_is_what_prevents_the_windup(analysis, trian
     for estimate in (False, True):
         params = _params(loop, limit_v=1e3, estimate_k_d=estimate)
         _, error, rig = _run(loop, params, Triangle(1.0, 5.0), 0.3, limit_v=limit_v)
-        found[estimate] = (cpi2.saturation_recovery(error, saturating, SAMPLE_TIME_S, BAND_V),
+        found[estimate] = (pi2_law.saturation_recovery(error, saturating, SAMPLE_TIME_S, BAND_V),
                            rig.controller_state[S["k_d_estimate"]] / K_D)
     (peaks, settling), _ = found[False]
     print(peaks, settling, found[True][1])
     assert np.all(peaks > 0.07) and np.all(settling > 0.005)
     assert found[True][1] < 0.9
-
-
-def _retune_jump(analysis, monkeypatch=None, law=None):
-    if law is not None:
-        monkeypatch.setitem(kernels.LAWS, "pi2", law)
-    loop = analysis.pi2_loop
-    # a feed-forward 10 % short: the integrals carry about 0.5 V
-    old = _params(loop, k_d_initial=K_D / 0.9, estimate_k_d=False)
-    new_loop = dataclasses.replace(loop, k_p=0.2, k_i=0.5 * loop.k_i, k_ii=0.7 * loop.k_ii)
-    new = _params(new_loop, k_d_initial=K_D / 0.9, estimate_k_d=False)
-    rig = _loop(loop, old, Triangle(1.0, 5.0))
-    before = rig.run_block(6250).actuator_v  # mid-flank at 125 ms
-    rig.request_tuning("pi2", new)
-    after = rig.run_block(100).actuator_v
-    typical = np.median(np.abs(np.diff(before[-300:])))
-    return abs(after[0] - before[-1]), typical
-
-
-def test_rig_retuning_is_bumpless(analysis, monkeypatch):
-    jump, typical = _retune_jump(analysis)
-    print(f"jump {jump:.2e} V, typical per-sample change {typical:.2e} V")
-    assert jump < 2.0 * typical
-    naive = dataclasses.replace(kernels.LAWS["pi2"], bumpless=lambda old, new, state: state)
-    naive_jump, _ = _retune_jump(analysis, monkeypatch, naive)
-    print(f"keeping the state: jump {naive_jump:.2e} V")
-    assert naive_jump > 10.0 * typical
 
 
 def test_optimal_tuning_beats_nominal_at_50_hz_with_a_feedforward_error(analysis):
