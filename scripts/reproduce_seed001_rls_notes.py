@@ -89,7 +89,7 @@ def arx_notes() -> None:
         ratios = []
         for signal, seed in itertools.product(SIGNALS, range(3)):
             u, y = t1.record(signal, snr, seed)
-            lam = track_resonance(u, y, t1.SAMPLE_TIME_S, "vff").forgetting_factor
+            lam = track_resonance(u, y, t1.SAMPLE_TIME_S, "vff_rls").forgetting_factor
             k = int(round(CHANGE_S / t1.SAMPLE_TIME_S))
             ratios.append(np.mean(1 - lam[k:k + 50]) / np.mean(1 - lam[k - 10000:k]))
         print(f"   VFF-RLS at {snr:g} dB: mean (1 - lambda) over 5 ms after the change / over "
@@ -111,7 +111,7 @@ def arx_notes() -> None:
         spread, centre = [], []
         for signal, seed in itertools.product(SIGNALS, range(3)):
             u, y = t1.record(signal, snr, seed)
-            f_hz = window(track_resonance(u, y, t1.SAMPLE_TIME_S, "ff"), 3.0, 6.0)
+            f_hz = window(track_resonance(u, y, t1.SAMPLE_TIME_S, "ff_rls"), 3.0, 6.0)
             spread.append(np.std(f_hz))
             centre.append(np.median(f_hz))
         print(f"   FF-RLS at {snr:g} dB over 3-6 s: median {fmt(centre)} Hz, standard "
@@ -124,7 +124,7 @@ def delta_detection_notes() -> None:
         after, before = [], []
         for signal, seed in itertools.product(SIGNALS, range(3)):
             u, y = t1.record(signal, snr, seed)
-            lam = track_resonance(u, y, t1.SAMPLE_TIME_S, "delta").forgetting_factor
+            lam = track_resonance(u, y, t1.SAMPLE_TIME_S, "delta_rls").forgetting_factor
             fast = lam < 0.95        # 1 - T_s / 1 ms = 0.9 detecting, 1 - T_s / 50 ms = 0.998
             k = int(round(CHANGE_S / t1.SAMPLE_TIME_S))
             after.append(np.mean(fast[k:k + 500]))
@@ -153,7 +153,7 @@ def grid_notes() -> None:
         for settings in grid:
             settles, spreads = [], []
             for u, y in records:
-                track = track_resonance(u, y, t1.SAMPLE_TIME_S, "delta", **settings)
+                track = track_resonance(u, y, t1.SAMPLE_TIME_S, "delta_rls", **settings)
                 settles.append(settle_ms(track))
                 spreads.append(np.std(window(track, 4.0, 6.0)))
             worst = (f"{max(settles):5.1f}" if all(np.isfinite(settles))
@@ -171,7 +171,7 @@ def snr_notes() -> None:
         for signal, seed in itertools.product(SIGNALS, range(3)):
             u, y = (t1._simulate(signal, 0.0, seed) if snr == math.inf
                     else t1.record(signal, snr, seed))
-            track = track_resonance(u, y, t1.SAMPLE_TIME_S, "delta")
+            track = track_resonance(u, y, t1.SAMPLE_TIME_S, "delta_rls")
             settles.append(settle_ms(track))
             bias.append(np.median(window(track, 4.0, 6.0)) - t1.AFTER_HZ)
         within = sum(s <= 25.0 for s in settles if np.isfinite(s))
@@ -202,7 +202,7 @@ def second_change_notes() -> None:
         for seed in range(3):
             u, y = _record(t1.seed001_plant(), t1.SAMPLE_TIME_S, events, 40.0, seed,
                            CHANGE_S + gap_s + 1.0, Step(1.0, 1.0))
-            track = track_resonance(u, y, t1.SAMPLE_TIME_S, "delta")
+            track = track_resonance(u, y, t1.SAMPLE_TIME_S, "delta_rls")
             settles.append(settle_ms(track, CHANGE_S + gap_s, t1.BEFORE_HZ))
         print(f"   {gap_s:g} s after the first: {fmt(settles)} ms")
 
@@ -216,7 +216,7 @@ def sample_rate_notes() -> None:
             u, y = _record(t1.seed001_plant(), 1.0 / rate_hz,
                            [SetModeEvent(CHANGE_S, 1, omega_n_rad_s=w40, sigma=w40)], 40.0,
                            seed, 4.0, Step(1.0, 1.0))
-            settles.append(settle_ms(track_resonance(u, y, 1.0 / rate_hz, "delta")))
+            settles.append(settle_ms(track_resonance(u, y, 1.0 / rate_hz, "delta_rls")))
         print(f"   {rate_hz / 1e3:g} kHz: {fmt(settles)} ms")
 
 
@@ -230,7 +230,7 @@ def prefilter_notes() -> None:
     for cutoff in (100.0, 300.0, 1000.0, 2000.0):
         cells = []
         for u, y in records:
-            track = track_resonance(u, y, 1.0 / 30000.0, "delta", prefilter_cutoff_hz=cutoff)
+            track = track_resonance(u, y, 1.0 / 30000.0, "delta_rls", prefilter_cutoff_hz=cutoff)
             f_hz = window(track, 0.8, 1.0)
             cells.append(f"{np.median(f_hz):.1f} +- {np.std(f_hz):.2f}")
         print(f"   {cutoff:6g} Hz (f1 {true_hz:.1f} Hz): " + "; ".join(cells))

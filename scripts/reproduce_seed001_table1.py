@@ -61,8 +61,8 @@ MSE_FROM_S = 0.5
 BAND = 0.05
 VFF_MEAN_S = 0.002          # running mean of VFF's lambda in the plots
 SNRS_DB = (40.0, 50.0, 60.0, 90.0)
-METHODS = ("rls", "ff", "vff", "delta")
-LABELS = {"rls": "RLS", "ff": "FF-RLS", "vff": "VFF-RLS", "delta": "delta-RLS (ours)"}
+METHODS = ("rls", "ff_rls", "vff_rls", "delta_rls")
+LABELS = {"rls": "RLS", "ff_rls": "FF-RLS", "vff_rls": "VFF-RLS", "delta_rls": "delta-RLS (ours)"}
 OUT_DIR = ROOT / "runs" / "reproduce_seed001_table1"
 
 
@@ -83,15 +83,15 @@ SIGNALS = {"sinusoid": Sine(amplitude_v=1.0, frequency_hz=1.0),
 
 # Table 1 of the paper: (ST s or None for N/A, MSE) per method.
 PAPER = {
-    ("sinusoid", 40.0): {"rls": (None, 7.397), "ff": (2.048, 0.43), "vff": (2.028, 0.368)},
-    ("sinusoid", 50.0): {"rls": (None, 7.28), "ff": (2.042, 0.285), "vff": (2.021, 0.226)},
-    ("sinusoid", 60.0): {"rls": (None, 7.244), "ff": (2.031, 0.24), "vff": (2.018, 0.181)},
-    ("step", 40.0): {"rls": (None, 7.236), "ff": (2.034, 0.465), "vff": (2.015, 0.42)},
-    ("step", 50.0): {"rls": (None, 7.156), "ff": (2.032, 0.27), "vff": (2.014, 0.237)},
-    ("step", 60.0): {"rls": (None, 7.13), "ff": (2.031, 0.221), "vff": (2.014, 0.189)},
-    ("ramp", 40.0): {"rls": (None, 7.28), "ff": (2.045, 0.385), "vff": (2.017, 0.355)},
-    ("ramp", 50.0): {"rls": (None, 7.205), "ff": (2.035, 0.26), "vff": (2.016, 0.231)},
-    ("ramp", 60.0): {"rls": (None, 7.182), "ff": (2.028, 0.221), "vff": (2.016, 0.192)},
+    ("sinusoid", 40.0): {"rls": (None, 7.397), "ff_rls": (2.048, 0.43), "vff_rls": (2.028, 0.368)},
+    ("sinusoid", 50.0): {"rls": (None, 7.28), "ff_rls": (2.042, 0.285), "vff_rls": (2.021, 0.226)},
+    ("sinusoid", 60.0): {"rls": (None, 7.244), "ff_rls": (2.031, 0.24), "vff_rls": (2.018, 0.181)},
+    ("step", 40.0): {"rls": (None, 7.236), "ff_rls": (2.034, 0.465), "vff_rls": (2.015, 0.42)},
+    ("step", 50.0): {"rls": (None, 7.156), "ff_rls": (2.032, 0.27), "vff_rls": (2.014, 0.237)},
+    ("step", 60.0): {"rls": (None, 7.13), "ff_rls": (2.031, 0.221), "vff_rls": (2.014, 0.189)},
+    ("ramp", 40.0): {"rls": (None, 7.28), "ff_rls": (2.045, 0.385), "vff_rls": (2.017, 0.355)},
+    ("ramp", 50.0): {"rls": (None, 7.205), "ff_rls": (2.035, 0.26), "vff_rls": (2.016, 0.231)},
+    ("ramp", 60.0): {"rls": (None, 7.182), "ff_rls": (2.028, 0.221), "vff_rls": (2.016, 0.192)},
 }
 
 
@@ -187,7 +187,7 @@ def print_table(seeds) -> None:
     header = ["signal", "SNR dB"]
     for m in METHODS[:3]:
         header += [f"{LABELS[m]} paper", f"{LABELS[m]} ours"]
-    header.append(LABELS["delta"])
+    header.append(LABELS["delta_rls"])
     print("| " + " | ".join(header) + " |")
     print("|" + " --- |" * len(header))
     for snr in SNRS_DB:
@@ -197,7 +197,7 @@ def print_table(seeds) -> None:
                 results = [outcome(signal, snr, s, m) for s in seeds]
                 ours = (f"{_st_cell([r[0] for r in results])} / "
                         f"{np.median([r[1] for r in results]):.3g}")
-                if m != "delta":
+                if m != "delta_rls":
                     paper = PAPER.get((signal, snr))
                     row.append(_paper_cell(paper[m]) if paper else "-")
                 row.append(ours)
@@ -211,7 +211,7 @@ def print_ours_per_seed(seeds, snr_db=40.0) -> None:
     print("| signal | " + " | ".join(f"seed {s}" for s in seeds) + " | within 30 ms |")
     print("|" + " --- |" * (len(seeds) + 2))
     for signal in SIGNALS:
-        results = [outcome(signal, snr_db, s, "delta") for s in seeds]
+        results = [outcome(signal, snr_db, s, "delta_rls") for s in seeds]
         cells = [f"{(st - CHANGE_S) * 1e3:.1f} / {acc * 1e3:.1f}" for st, _, acc in results]
         n_ok = sum(st - CHANGE_S <= 0.030 for st, _, _ in results)
         print(f"| {signal} | " + " | ".join(cells) + f" | {n_ok}/{len(seeds)} |")
@@ -254,7 +254,7 @@ def plot(snr_db: float, seed: int, path: pathlib.Path) -> None:
                 continue                      # lambda = 1: nothing to draw on a log scale
             one_minus = 1.0 - track.forgetting_factor
             label = LABELS[m]
-            if m == "vff":                    # eq. 10 flickers from sample to sample
+            if m == "vff_rls":                    # eq. 10 flickers from sample to sample
                 n_mean = int(round(VFF_MEAN_S / SAMPLE_TIME_S))
                 one_minus = np.convolve(one_minus, np.ones(n_mean) / n_mean, mode="same")
                 label += f" ({VFF_MEAN_S * 1e3:g} ms mean)"

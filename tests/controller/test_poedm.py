@@ -114,7 +114,7 @@ def _closing_block(poedm: Poedm, answers) -> int | None:
 
 
 def test_default_lambda_min_is_the_trackers():
-    tracker = make_settings("vff", SAMPLE_TIME_S).min_forgetting_factor
+    tracker = make_settings("vff_rls", SAMPLE_TIME_S).min_forgetting_factor
     assert PoedmSettings().lambda_min == VFF_LAMBDA_MIN == tracker
     assert check_identification_threshold(PoedmSettings().lambda_min, tracker) == \
         pytest.approx(0.995)

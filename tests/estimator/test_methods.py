@@ -77,18 +77,13 @@ def test_unknown_method_is_refused_with_a_one_line_error_naming_it(bad):
         make_estimator(bad, {}, T_S)
 
 
-def test_former_tracker_names_still_reach_the_same_tracker():
-    """``rls.make_settings`` and ``track_resonance`` took ``ff``, ``vff``, ``delta`` before the
-    one vocabulary; they still do (and give the new name), the registry does not."""
-    for old, new in (("ff", "ff_rls"), ("vff", "vff_rls"), ("delta", "delta_rls")):
-        assert make_settings(old, T_S) == make_settings(new, T_S)
-        assert make_settings(old, T_S).method == new
-        u = np.sin(np.arange(500) * 0.05)
-        a, b = (track_resonance(u, 0.5 * u, T_S, m) for m in (old, new))
-        assert np.array_equal(a.omega_n_rad_s, b.omega_n_rad_s, equal_nan=True)
-    with pytest.raises(ValueError, match="'kalman'"):
-        make_settings("kalman", T_S)
-    assert math.isfinite(make_settings("vff", T_S).min_forgetting_factor)
+def test_the_trackers_take_the_same_names_only():
+    for name in ("rls", "ff_rls", "vff_rls", "delta_rls"):
+        assert make_settings(name, T_S).method == name
+    for former in ("ff", "vff", "delta", "kalman"):
+        with pytest.raises(ValueError, match=repr(former)):
+            make_settings(former, T_S)
+    assert math.isfinite(make_settings("vff_rls", T_S).min_forgetting_factor)
 
 
 def test_the_shared_vocabulary_is_the_registry_s():

@@ -67,10 +67,7 @@ def run_truth_tuned(scenario: Scenario, namespace: str = "/x",
     rig = scenario.rigs[namespace]
     scheme = scheme or rig.values["scheme"]
     rule = tuning_rule(scheme)
-    context = RigContext(sample_time_s=rig.sample_time_s, dac_min_v=rig.daq.dac.min_v,
-                         dac_max_v=rig.daq.dac.max_v,
-                         reconstruction_cutoff_hz=rig.daq.reconstruction_cutoff_hz,
-                         anti_aliasing_cutoff_hz=rig.daq.anti_aliasing_cutoff_hz)
+    context = RigContext.from_rig(rig.values)
     loop = build_loop(rig)
     mode = rig.plant.modes[0]
     loop.request_tuning(scheme, rule(mode.omega_n_rad_s, mode.zeta, mode.sigma, context))

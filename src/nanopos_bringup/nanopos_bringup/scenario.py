@@ -41,6 +41,7 @@ from typing import Any, Callable, Mapping
 import yaml
 
 from nanopos_common.checks import ParameterError
+from nanopos_common.estimation_methods import identification_by_forgetting_factor
 from nanopos_common.paths import config_dir
 from nanopos_controller.controller_settings import CONTROLLER_PARAMETERS, controller_settings
 from nanopos_controller.laws import get_law
@@ -355,9 +356,9 @@ def scenario_from_mapping(data: Mapping, name: str = "scenario") -> Scenario:
             peers_nodes.append(launched)
             if section == "estimator":
                 method, settings = estimator_settings(launched.parameters)
-                if method == "vff_rls":
+                if identification_by_forgetting_factor(method):
                     tracker_lambda_min = vff_settings(
-                        "vff", 1.0 / launched.parameters["sample_rate_hz"],
+                        method, 1.0 / launched.parameters["sample_rate_hz"],
                         **settings).min_forgetting_factor
             if section == "supervisor" and tracker_lambda_min is not None:
                 try:

@@ -392,14 +392,9 @@ _DEFAULTS = {
 TRACKER_METHODS = tuple(_DEFAULTS)
 """The trackers' names (``methods.py``), as the estimator node's ``method`` parameter has them."""
 
-# The names make_settings and track_resonance took before the methods had one vocabulary
-# (issue 16); still accepted there, for callers not yet moved to the names above.
-_FORMER_NAMES = {"ff": "ff_rls", "vff": "vff_rls", "delta": "delta_rls"}
-
-
 def _tracker_name(method: str) -> str:
     """``method`` as one of ``TRACKER_METHODS``, or a one-line ``ValueError`` naming it."""
-    name = _FORMER_NAMES.get(method, method) if isinstance(method, str) else None
+    name = method if isinstance(method, str) else None
     if name not in _DEFAULTS:
         raise ValueError(f"method={method!r}: must be one of "
                          f"{', '.join(map(repr, TRACKER_METHODS))}")
@@ -444,7 +439,6 @@ def make_settings(method: str, sample_time_s: float, /, **overrides) -> RlsSetti
     Parameters
     ----------
     method : {"rls", "ff_rls", "vff_rls", "delta_rls"}
-        (``"ff"``, ``"vff"``, ``"delta"``: the former names, still accepted.)
     sample_time_s : float
         T_s of the data (bounds ``max_frequency_hz``, ``prefilter_cutoff_hz``, the windows).
     initial_covariance : float
@@ -792,7 +786,6 @@ def track_resonance(u, y, sample_time_s: float, method: str = "vff_rls",
         Actuator and sensor samples of equal length (volts).
     sample_time_s : float
     method : {"vff_rls", "ff_rls", "rls", "delta_rls"}
-        (``"vff"``, ``"ff"``, ``"delta"``: the former names, still accepted.)
     **settings
         Any key of :func:`make_settings` for ``method``.
     """
