@@ -39,7 +39,8 @@ import numpy as np  # noqa: E402
 from scipy import signal  # noqa: E402
 
 from nanopos_plant.daq import DaqChain  # noqa: E402
-from nanopos_plant.identify import FrequencyResponse, fit_modes, frf_h1, identify  # noqa: E402
+from nanopos_plant.frf import FrequencyResponse, frf_h1  # noqa: E402
+from nanopos_plant.identify import fit_modes, identify  # noqa: E402
 from nanopos_plant.presets import load_plant  # noqa: E402
 from nanopos_plant.reference import Chirp, Sum  # noqa: E402
 from nanopos_rig.sample_loop import SampleLoop  # noqa: E402
@@ -69,7 +70,7 @@ def periodic_chirp():
 
 def single_sweep_fit(plant):
     """One sweep and 0.5 s at rest, the report's Welch H1, the same fit."""
-    from nanopos_bringup.report import frf_welch
+    from nanopos_plant.frf import frf_welch
     n = int(round((PERIOD_S + 0.5) / SAMPLE_TIME_S))
     u, y = run_rig(plant, Chirp(AMPLITUDE_V, START_HZ, STOP_HZ, PERIOD_S), n)
     f, response, coherence = frf_welch(u, y, SAMPLE_TIME_S)

@@ -8,7 +8,7 @@ import pytest
 
 from nanopos_bringup.pipeline import run_pipeline, run_stale, run_truth_tuned
 from nanopos_bringup.scenario import load_scenario
-from nanopos_controller import conditional_pi2 as cpi2
+from nanopos_controller import pi2_law as cpi2
 from nanopos_controller.metrics import ise
 from nanopos_controller.stability import check_plant_loop
 from nanopos_rig.rig_settings import rig_settings

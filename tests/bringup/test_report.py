@@ -3,7 +3,8 @@ run of a two-mode plant (exact zero-order-hold response) driven by a 100 -> 3000
 estimates, tunings (accepted and refused), a payload event and a supervisor mode switch whose
 values are known, so that every number the report states can be checked; a copy cut in the
 middle; bad inputs; the three forms of a recording's path (run folder, recording folder,
-.mcap file); chirp detection on analytic references; the figures' units and legends."""
+.mcap file); the figures' units and legends. Chirp detection on analytic references is
+``tests/plant/test_frf.py``."""
 import math
 import pathlib
 
@@ -14,7 +15,7 @@ from scipy import signal
 
 from nanopos_controller.metrics import iae, ise, itae, max_abs, rms
 from nanopos_plant.modal import ModalPlant, Mode, payload_scaled
-from nanopos_plant.reference import Chirp, Sine, Step, Triangle
+from nanopos_plant.reference import Chirp
 
 serialization = pytest.importorskip(
     "rclpy.serialization", reason="rclpy is not importable: source scripts/env.sh")
@@ -30,7 +31,7 @@ from std_msgs.msg import Header  # noqa: E402
 from nanopos_bringup import plots  # noqa: E402
 from nanopos_bringup.bag import BagWriter  # noqa: E402
 from nanopos_bringup.cli import build_parser  # noqa: E402
-from nanopos_bringup.report import detect_chirps, make_report  # noqa: E402
+from nanopos_bringup.report import make_report  # noqa: E402
 from nanopos_bringup.scenario import scenario_from_mapping  # noqa: E402
 
 TS_S = 1.0 / 30000.0
@@ -391,32 +392,6 @@ def test_cli_takes_the_run_folder_the_recording_folder_or_the_file(short_run, tm
     text = (tmp_path / "report.md").read_text()
     assert "# Run report: short" in text and "20 blocks of 30 samples" in text
     assert "`x.rig.yaml`:" in text
-
-
-@pytest.mark.parametrize("reference", [
-    Chirp(0.1, 50.0, 5000.0, 0.5, start_s=0.1),
-    Chirp(0.1, 4000.0, 200.0, 0.5, start_s=0.1),
-    Chirp(0.1, 10.0, 8000.0, 0.5, method="logarithmic", start_s=0.1),
-], ids=["linear up", "linear down", "logarithmic"])
-def test_detect_chirps_finds_the_sweep(reference):
-    """Start and end within a period (at the frequency there) of the sweep's; the band from
-    the frequency of the first and last full period (a fast sweep moves a lot in a period
-    at its low end)."""
-    t = np.arange(int(0.8 / TS_S)) * TS_S
-    (segment,) = detect_chirps(reference.evaluate(t), TS_S)
-    assert segment.start * TS_S == pytest.approx(0.1, abs=1 / reference.start_hz)
-    assert segment.stop * TS_S == pytest.approx(0.6, abs=1 / reference.stop_hz)
-    low, high = sorted((reference.start_hz, reference.stop_hz))
-    assert low < segment.band_hz[0] < 3 * low
-    assert segment.band_hz[1] == pytest.approx(high, rel=0.02)
-    assert (segment.stop_hz > segment.start_hz) == (reference.stop_hz > reference.start_hz)
-
-
-@pytest.mark.parametrize("reference", [Triangle(0.2, 35.0), Sine(0.1, 700.0), Step(0.2, 0.1)],
-                         ids=["triangle", "sine", "step"])
-def test_detect_chirps_ignores_references_that_do_not_sweep(reference):
-    t = np.arange(int(0.5 / TS_S)) * TS_S
-    assert detect_chirps(reference.evaluate(t), TS_S) == []
 
 
 def _figure(kind: str):

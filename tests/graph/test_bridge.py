@@ -40,8 +40,9 @@ from nanopos_bringup.bridge import (
     to_protocol_value,
 )
 from nanopos_bringup.launch import launch
-from nanopos_bringup.messages import message_class, to_plain
-from nanopos_bringup.msgdefs import full_definition
+from nanopos_bringup.message_definitions import full_definition
+from nanopos_bringup.message_types import message_class
+from nanopos_bringup.message_views import to_plain
 from nanopos_bringup.scenario import load_scenario
 from nanopos_interfaces.msg import ControllerTuning, ParameterEstimate, SensorBlock
 

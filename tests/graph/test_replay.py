@@ -11,7 +11,7 @@ import pytest
 
 from nanopos_bringup.bag import BagReader
 from nanopos_bringup.launch import launch
-from nanopos_bringup.messages import to_plain
+from nanopos_bringup.message_views import to_plain
 from nanopos_bringup.scenario import load_scenario
 
 pytestmark = [pytest.mark.graph, pytest.mark.timeout(240)]

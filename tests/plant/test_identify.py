@@ -1,4 +1,5 @@
-"""Tests of the FRF estimate and the modal fit (``nanopos_plant.identify``, seed 000 Sec. III).
+"""Tests of the modal fit (``nanopos_plant.identify``, seed 000 Sec. III); the H1 estimate it
+fits is tested in ``test_frf.py``.
 
 The rig is measured as a lab would: a periodic 0.2 V chirp through the sample loop at 20 kHz
 (the paper's 50 us), 16-bit converters and 0.1 mV sensor noise (the rig's defaults), the first
@@ -11,10 +12,10 @@ import math
 
 import numpy as np
 import pytest
-from scipy import signal
 
 from nanopos_plant.daq import DaqChain
-from nanopos_plant.identify import fit_modes, frf_h1, identify, pick_peaks
+from nanopos_plant.frf import FrequencyResponse, frf_h1
+from nanopos_plant.identify import fit_modes, identify, pick_peaks
 from nanopos_plant.modal import ModalPlant, Mode
 from nanopos_plant.presets import load_plant
 from nanopos_plant.reference import Chirp, Sum
@@ -51,56 +52,11 @@ def _errors_percent(fitted: ModalPlant, truth: ModalPlant):
                       (m.sigma / t.sigma - 1) * 100] for m, t in zip(fitted.modes, truth.modes)])
 
 
-# --- H1 -------------------------------------------------------------------------------------
-
-def test_h1_of_a_periodic_input_is_the_filter_response_exactly():
-    """Whole periods of a periodic input through an FIR filter, rectangular window: every bin is
-    the filter's response (circular steady state), and the coherence is 1."""
-    rng = np.random.default_rng(1)
-    n_period, periods = 256, 6
-    b = np.array([0.2, 0.5, -0.3, 0.1])
-    period = rng.standard_normal(n_period)
-    u = np.tile(period, periods)
-    y = signal.lfilter(b, [1.0], u)
-    frf = frf_h1(u[n_period:], y[n_period:], 1e-3, segment_samples=n_period, window="boxcar",
-                 overlap=0.0)
-    _, expected = signal.freqz(b, worN=frf.frequency_hz, fs=1e3)
-    assert frf.segments == periods - 1
-    np.testing.assert_allclose(frf.response, expected, rtol=1e-10, atol=1e-12)
-    np.testing.assert_allclose(frf.coherence, 1.0, atol=1e-10)
-
-
-def test_h1_coherence_falls_with_output_noise_as_predicted():
-    """White input, output noise of known level: gamma**2 = S_clean / (S_clean + S_noise)
-    (here 0.5 for a unit gain and equal powers), within the averaging spread."""
-    rng = np.random.default_rng(2)
-    u = rng.standard_normal(2 ** 16)
-    y = u + rng.standard_normal(u.size)
-    frf = frf_h1(u, y, 1e-3, segment_samples=256)
-    inside = frf.frequency_hz > 0
-    assert np.mean(frf.coherence[inside]) == pytest.approx(0.5, abs=0.02)
-    assert np.mean(np.abs(frf.response[inside])) == pytest.approx(1.0, abs=0.02)
-
-
-@pytest.mark.parametrize("kwargs, match", [
-    (dict(actuator_v=np.zeros(10), sensor_v=np.zeros(9)), "equal length"),
-    (dict(actuator_v=np.r_[np.zeros(9), np.nan], sensor_v=np.zeros(10)), "finite"),
-    (dict(actuator_v=np.zeros(10), sensor_v=np.zeros(10), segment_samples=11), "segment_samples"),
-    (dict(actuator_v=np.zeros(10), sensor_v=np.zeros(10), overlap=1.0), "overlap"),
-    (dict(actuator_v=np.zeros(10), sensor_v=np.zeros(10), sample_time_s=0.0), "sample_time_s"),
-])
-def test_h1_refuses_bad_input_by_name(kwargs, match):
-    kwargs.setdefault("sample_time_s", 1e-3)
-    with pytest.raises(ValueError, match=match):
-        frf_h1(**kwargs)
-
-
 # --- the fit on exact data ------------------------------------------------------------------
 
 def test_fit_recovers_modes_from_their_exact_response():
     """The model's own response on a grid (no noise, no hold), started 2 % off in frequency and
     a factor 2 off in damping and gain: the fit lands on the truth."""
-    from nanopos_plant.identify import FrequencyResponse
     truth = ModalPlant((Mode(2 * math.pi * 500.0, 0.02, 2000.0),
                         Mode(2 * math.pi * 1300.0, 0.005, 400.0)))
     f = np.linspace(5.0, 2000.0, 4000)

@@ -1,30 +1,43 @@
-"""Recordings: rosbag2-style MCAP folders, written and read without rosbag2.
+"""Recordings: rosbag2-style MCAP folders, written and walked without rosbag2.
 
-A recording is a folder holding ``<name>.mcap`` and ``metadata.yaml``. The MCAP file has one
-``ros2msg`` schema per type (the full definition text, ``msgdefs.full_definition``), one ``cdr``
-channel per topic with its QoS in the channel metadata (``offered_qos_profiles``, as rosbag2
-writes it), and uncompressed chunks with message indexes and a summary. Chunks are written and
-flushed as they fill, so a recording whose writer was killed is readable up to its last complete
-chunk; ``metadata.yaml`` is written when the recording is closed.
+A recording is a folder holding ``<name>.mcap`` and ``metadata.yaml`` (what makes it rosbag2's
+is ``rosbag2_format``). :class:`BagWriter` writes uncompressed chunks with message indexes and
+a summary, flushed as they fill, so that a recording whose writer was killed is readable up to
+its last complete message; ``metadata.yaml`` is written when the recording is closed.
+
+:class:`BagReader` is the one walk over an MCAP file: every other reader (``recording``, the
+summary, the report, replay, identify) goes through it. It parses the records with ``struct``
+(uncompressed chunks in place; zstd and lz4 chunks decompressed; its cost: docs/performance.md)
+and stops at the first torn record, saying so.
 """
 from __future__ import annotations
 
 import dataclasses
+import io
 import pathlib
 import struct
 import time
+from typing import NamedTuple
 
-import yaml
+from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
-from mcap.records import Channel, Message, Schema
-from mcap.stream_reader import StreamReader
+from mcap.opcode import Opcode
+from mcap.records import Channel, Schema
 from mcap.writer import CompressionType, Writer
 from mcap_ros2.decoder import DecoderFactory
 
-from .msgdefs import full_definition, starts_with_stamp
+from .message_definitions import starts_with_stamp
+from .rosbag2_format import (
+    MESSAGE_ENCODING,
+    PROFILE,
+    SCHEMA_ENCODING,
+    channel_metadata,
+    schema_data,
+    write_metadata,
+)
 
-__all__ = ["BagWriter", "TopicInfo", "header_stamp_ns", "write_metadata", "mcap_path",
-           "resolve_recording", "BagReader"]
+__all__ = ["BagWriter", "TopicInfo", "header_stamp_ns", "mcap_path", "resolve_recording",
+           "MCAP_MAGIC", "RecordedChannel", "BagReader"]
 
 _CHUNK_BYTES = 64 * 1024
 
@@ -61,7 +74,7 @@ class BagWriter:
         self._file = open(self.path, "wb")
         self._writer = Writer(self._file, chunk_size=_CHUNK_BYTES,
                               compression=CompressionType.NONE)
-        self._writer.start(profile="ros2", library="nanopos")
+        self._writer.start(profile=PROFILE, library="nanopos")
         self._schemas: dict[str, int] = {}
         self.topics: dict[str, TopicInfo] = {}
         self._first_ns: int | None = None
@@ -74,11 +87,10 @@ class BagWriter:
             return self.topics[name]
         if type_name not in self._schemas:
             self._schemas[type_name] = self._writer.register_schema(
-                name=type_name, encoding="ros2msg",
-                data=full_definition(type_name).encode())
+                name=type_name, encoding=SCHEMA_ENCODING, data=schema_data(type_name))
         channel_id = self._writer.register_channel(
-            topic=name, message_encoding="cdr", schema_id=self._schemas[type_name],
-            metadata={"offered_qos_profiles": offered_qos})
+            topic=name, message_encoding=MESSAGE_ENCODING, schema_id=self._schemas[type_name],
+            metadata=channel_metadata(offered_qos))
         info = TopicInfo(name, type_name, offered_qos, channel_id, starts_with_stamp(type_name))
         self.topics[name] = info
         return info
@@ -115,34 +127,6 @@ class BagWriter:
         self.closed = True
         write_metadata(self.folder, self.path.name, list(self.topics.values()),
                        self._first_ns or 0, self._last_ns)
-
-
-def write_metadata(folder: pathlib.Path, file_name: str, topics, first_ns: int,
-                   last_ns: int) -> None:
-    """rosbag2's ``metadata.yaml`` (bag format version 8, storage ``mcap``)."""
-    duration_ns = max(0, last_ns - first_ns)
-    count = sum(t.count for t in topics)
-    info = {
-        "version": 8,
-        "storage_identifier": "mcap",
-        "duration": {"nanoseconds": duration_ns},
-        "starting_time": {"nanoseconds_since_epoch": first_ns},
-        "message_count": count,
-        "topics_with_message_count": [
-            {"topic_metadata": {"name": t.name, "type": t.type, "serialization_format": "cdr",
-                                "offered_qos_profiles": t.offered_qos,
-                                "type_description_hash": ""},
-             "message_count": t.count} for t in topics],
-        "compression_format": "",
-        "compression_mode": "",
-        "relative_file_paths": [file_name],
-        "files": [{"path": file_name, "starting_time": {"nanoseconds_since_epoch": first_ns},
-                   "duration": {"nanoseconds": duration_ns}, "message_count": count}],
-        "custom_data": {},
-        "ros_distro": "jazzy",
-    }
-    text = yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False)
-    (pathlib.Path(folder) / "metadata.yaml").write_text(text)
 
 
 def mcap_path(recording: pathlib.Path | str) -> pathlib.Path:
@@ -190,44 +174,160 @@ def resolve_recording(path: pathlib.Path | str) -> pathlib.Path:
                      "holding one")
 
 
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+_RECORD_HEAD = struct.Struct("<BQ")           # opcode, content length
+_MESSAGE_HEAD = struct.Struct("<HIQQ")        # channel id, sequence, log time, publish time
+_CHUNK_HEAD = struct.Struct("<QQQII")         # start/end time, size, crc, compression length
+_MESSAGE, _CHUNK = int(Opcode.MESSAGE), int(Opcode.CHUNK)
+_SCHEMA, _CHANNEL, _FOOTER = int(Opcode.SCHEMA), int(Opcode.CHANNEL), int(Opcode.FOOTER)
+
+
+class RecordedChannel(NamedTuple):
+    """A channel of a recording: its topic, type (the schema's name) and schema record."""
+
+    id: int
+    topic: str
+    type: str
+    message_encoding: str
+    schema: Schema | None
+    metadata: dict
+
+
+class _Torn(Exception):
+    """The file ends inside a record, or a record does not parse."""
+
+
+def _decompress(compression: str, data, size: int) -> bytes:
+    if compression == "zstd":
+        import zstandard
+        return zstandard.decompress(bytes(data), size)
+    if compression == "lz4":
+        import lz4.frame
+        return lz4.frame.decompress(bytes(data))
+    raise _Torn(f"unsupported chunk compression {compression!r}")
+
+
 class BagReader:
-    """Reads a recording in file order, decoding with ``mcap_ros2``; a file cut short (no
-    summary, a torn last chunk) is read up to its last complete record and ``complete`` is
-    then False, with ``problem`` saying what ended the read."""
+    """Walks a recording in file order; a file cut short (no summary, a torn last chunk) is
+    read up to its last complete message and ``complete`` is then False, with ``problem``
+    saying what ended the read.
+
+    ``raw()`` gives each message's :class:`RecordedChannel`, log time and CDR bytes (a
+    ``memoryview`` into its chunk); ``messages()`` the topic, type, log time and the message
+    decoded by ``mcap_ros2`` (or its bytes). ``count`` is the number of messages given so far.
+    """
 
     def __init__(self, recording: pathlib.Path | str):
         self.path = mcap_path(recording)
         self.complete = True
         self.problem = ""
         self.count = 0
+        self.channels: dict[int, RecordedChannel] = {}
+        self._schemas: dict[int, Schema] = {}
+
+    def raw(self, topics=None):
+        """``(channel, log_time_ns, data)`` for each message in file order, ``data`` its CDR
+        bytes as a ``memoryview``; only the messages of ``topics`` when given."""
+        wanted = None if topics is None else set(topics)
+        self.complete, self.problem = True, ""
+        try:
+            with open(self.path, "rb") as stream:
+                if stream.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+                    raise _Torn("no MCAP magic")
+                while True:
+                    head = stream.read(_RECORD_HEAD.size)
+                    if len(head) < _RECORD_HEAD.size:
+                        raise _Torn("no footer" if not head else "torn record")
+                    opcode, length = _RECORD_HEAD.unpack(head)
+                    content = memoryview(stream.read(length))
+                    torn = len(content) < length
+                    if opcode == _CHUNK:
+                        yield from self._chunk(content, wanted, torn)
+                    elif torn:
+                        raise _Torn("torn record")
+                    elif opcode == _MESSAGE:
+                        yield from self._records(memoryview(head + content), wanted)
+                    elif opcode in (_SCHEMA, _CHANNEL):
+                        self._definition(opcode, content)
+                    elif opcode == _FOOTER:
+                        if stream.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+                            raise _Torn("no closing magic")
+                        return
+        except (_Torn, McapError, EOFError, struct.error, KeyError, ValueError) as err:
+            reason = str(err) if isinstance(err, _Torn) else type(err).__name__
+            self.complete = False
+            self.problem = (f"recording ends early after {self.count} messages ({reason}: a torn "
+                            "last chunk or no summary)")
 
     def messages(self, topics=None, *, decode: bool = True):
-        """``(topic, type, log_time_ns, message)`` for each message in file order (raw CDR
-        bytes when ``decode`` is False)."""
-        wanted = None if topics is None else set(topics)
-        schemas, channels, decoders = {}, {}, {}
-        factory = DecoderFactory()
-        with open(self.path, "rb") as stream:
-            try:
-                for record in StreamReader(stream, skip_magic=False).records:
-                    if isinstance(record, Schema):
-                        schemas[record.id] = record
-                    elif isinstance(record, Channel):
-                        channels[record.id] = record
-                    elif isinstance(record, Message):
-                        channel = channels[record.channel_id]
-                        if wanted is not None and channel.topic not in wanted:
-                            continue
-                        schema = schemas[channel.schema_id]
-                        payload = record.data
-                        if decode:
-                            if channel.id not in decoders:
-                                decoders[channel.id] = factory.decoder_for(
-                                    channel.message_encoding, schema)
-                            payload = decoders[channel.id](record.data)
-                        self.count += 1
-                        yield channel.topic, schema.name, record.log_time, payload
-            except (McapError, EOFError, struct.error, KeyError) as err:
-                self.complete = False
-                self.problem = (f"recording ends early after {self.count} messages "
-                                f"({type(err).__name__}: a torn last chunk or no summary)")
+        """``(topic, type, log_time_ns, message)`` for each message in file order, the message
+        decoded by ``mcap_ros2`` (its CDR bytes when ``decode`` is False)."""
+        decoders, factory = {}, DecoderFactory()
+        records = self.raw(topics)
+        for channel, log_ns, data in records:
+            payload = bytes(data)
+            if decode:
+                if channel.id not in decoders:
+                    decoders[channel.id] = factory.decoder_for(channel.message_encoding,
+                                                               channel.schema)
+                try:
+                    payload = decoders[channel.id](payload)
+                except (struct.error, ValueError, IndexError, UnicodeDecodeError) as err:
+                    self.count -= 1
+                    self.complete = False
+                    self.problem = (f"recording ends early after {self.count} messages "
+                                    f"({type(err).__name__}: a message that does not decode)")
+                    records.close()
+                    return
+            yield channel.topic, channel.type, log_ns, payload
+
+    def _chunk(self, content: memoryview, wanted, torn: bool):
+        """The messages of a chunk record; of a torn one, those it holds whole."""
+        if len(content) < _CHUNK_HEAD.size:
+            raise _Torn("torn chunk")
+        *_, size, _, compression_length = _CHUNK_HEAD.unpack_from(content)
+        at = _CHUNK_HEAD.size
+        compression = str(content[at:at + compression_length], "utf-8")
+        at += compression_length
+        if len(content) < at + 8:
+            raise _Torn("torn chunk")
+        (records_length,) = struct.unpack_from("<Q", content, at)
+        records = content[at + 8:at + 8 + records_length]
+        if compression:
+            if torn:
+                raise _Torn("torn compressed chunk")
+            records = memoryview(_decompress(compression, records, size))
+        yield from self._records(records, wanted)
+        if torn:
+            raise _Torn("torn chunk")
+
+    def _records(self, buffer: memoryview, wanted):
+        """The messages among the whole records in ``buffer`` (a chunk's records); schemas
+        and channels taken in."""
+        pos, end = 0, len(buffer)
+        channels, head, message = self.channels, _RECORD_HEAD.size, _MESSAGE_HEAD
+        while pos + head <= end:
+            opcode, length = _RECORD_HEAD.unpack_from(buffer, pos)
+            start, pos = pos + head, pos + head + length
+            if pos > end:
+                return
+            if opcode == _MESSAGE:
+                channel_id, _, log_ns, _ = message.unpack_from(buffer, start)
+                channel = channels[channel_id]
+                if wanted is None or channel.topic in wanted:
+                    self.count += 1
+                    yield channel, log_ns, buffer[start + message.size:pos]
+            elif opcode in (_SCHEMA, _CHANNEL):
+                self._definition(opcode, buffer[start:pos])
+
+    def _definition(self, opcode: int, content: memoryview) -> None:
+        stream = ReadDataStream(io.BytesIO(bytes(content)))
+        if opcode == _SCHEMA:
+            schema = Schema.read(stream)
+            self._schemas[schema.id] = schema
+            return
+        channel = Channel.read(stream)
+        schema = self._schemas.get(channel.schema_id)
+        self.channels[channel.id] = RecordedChannel(
+            channel.id, channel.topic, schema.name if schema else "", channel.message_encoding,
+            schema, dict(channel.metadata))

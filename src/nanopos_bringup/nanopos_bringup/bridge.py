@@ -4,9 +4,9 @@ schemas. No rclpy node and no server here: ``bridge_node.py`` moves data through
 
 The protocol (``foxglove.sdk.v1``, served by the Foxglove SDK) carries a ROS 2 message as its
 CDR bytes on a channel whose schema is the ``ros2msg`` full definition text, the same schema a
-recording holds (``msgdefs.full_definition``). Parameters are named ``<node>.<parameter>``
-(``/x/controller.scheme``), as foxglove_bridge names them, so that one Parameters panel shows
-every node of the graph.
+recording holds (``message_definitions.full_definition``). Parameters are named
+``<node>.<parameter>`` (``/x/controller.scheme``), as foxglove_bridge names them, so that one
+Parameters panel shows every node of the graph.
 """
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ from typing import Any, Iterable
 from nanopos_common.schema import Parameter
 
 from .bag import header_stamp_ns
-from .msgdefs import definition_file, definition_with_dependencies
+from .message_definitions import definition_file, definition_with_dependencies
 
 __all__ = ["BRIDGE_PARAMETERS", "validate_bridge", "IGNORED_TOPICS", "serves_topic",
            "SimClock", "log_time_ns", "parameter_name", "split_parameter_name",

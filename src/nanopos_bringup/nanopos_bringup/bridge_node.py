@@ -67,8 +67,8 @@ from .bridge import (
     to_protocol_value,
     validate_bridge,
 )
-from .messages import message_class
-from .msgdefs import full_definition, starts_with_stamp
+from .message_definitions import full_definition, starts_with_stamp
+from .message_types import message_class
 
 __all__ = ["Bridge", "main"]
 

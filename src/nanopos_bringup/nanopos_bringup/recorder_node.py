@@ -33,7 +33,8 @@ from nanopos_common.schema import Parameter
 from nanopos_common.stamps import stamp_from_ns
 
 from .bag import BagWriter
-from .messages import message_class
+from .message_types import message_class
+from .rosbag2_format import offered_qos_yaml
 
 __all__ = ["Recorder", "main", "RECORDER_PARAMETERS"]
 
@@ -99,7 +100,7 @@ class Recorder(Node):
         if topic in self._recorded or topic in _IGNORED:
             return
         qos = qos_for_topic(topic)
-        self.bag.add_topic(topic, type_name, _qos_yaml(qos))
+        self.bag.add_topic(topic, type_name, offered_qos_yaml(qos))
 
         def on_message(data: bytes, topic=topic):
             # an unstamped message is placed at the simulation time reached so far
@@ -163,17 +164,6 @@ class Recorder(Node):
         held = self.held_blocks()
         self.get_logger().info(f"recording closed: {written} messages in {self.bag.path}"
                                + ("; " + "; ".join(held) if held else ""))
-
-
-
-def _qos_yaml(qos) -> str:
-    """rosbag2's ``offered_qos_profiles`` text for one profile."""
-    return (f"- history: {int(qos.history)}\n  depth: {qos.depth}\n"
-            f"  reliability: {int(qos.reliability)}\n  durability: {int(qos.durability)}\n"
-            "  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n"
-            "  lifespan:\n    sec: 2147483647\n    nsec: 4294967295\n"
-            "  liveliness: 1\n  liveliness_lease_duration:\n    sec: 2147483647\n"
-            "    nsec: 4294967295\n  avoid_ros_namespace_conventions: false\n")
 
 
 def main(args=None):

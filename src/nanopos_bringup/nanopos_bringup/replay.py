@@ -8,6 +8,9 @@ times (the recorded ``/clock`` is then not replayed), so nodes with ``use_sim_ti
 waits until that peer has answered the block, as the rig does, so a fresh estimator fed a
 recorded run reproduces the recorded estimates exactly. A recording cut short is replayed as
 far as it goes, and the replay says so.
+
+The recording is walked by ``bag.BagReader`` (raw CDR bytes, published unchanged); a sensor
+block's number comes from ``recording.sensor_block_number``, without decoding the message.
 """
 from __future__ import annotations
 
@@ -16,17 +19,16 @@ import sys
 import time
 
 import rclpy
-from builtin_interfaces.msg import Time
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 
 from nanopos_common.qos import DEFAULT, qos_for_topic
-from nanopos_interfaces.msg import SensorBlock
+from nanopos_common.stamps import stamp_from_ns
 
 from .bag import BagReader, resolve_recording
-from .messages import message_class
+from .message_types import message_class
+from .recording import sensor_block_number
 
 __all__ = ["ReplayOptions", "replay", "parse_remap", "LOCKSTEP_ANSWERS"]
 
@@ -100,11 +102,6 @@ class _Replayer(Node):
         return True
 
 
-def _block_of(raw: bytes) -> int:
-    """``block`` of a serialized SensorBlock."""
-    return deserialize_message(raw, SensorBlock).block
-
-
 def replay(recording, options: ReplayOptions = ReplayOptions(), out=sys.stdout) -> int:
     """Replay ``recording`` (a run folder, a recording folder or a .mcap file); the number of
     messages published."""
@@ -141,11 +138,11 @@ def replay(recording, options: ReplayOptions = ReplayOptions(), out=sys.stdout) 
                     while (delay := due - time.monotonic()) > 0:
                         rclpy.spin_once(node, timeout_sec=min(delay, 0.05))
                 if node.clock_pub is not None:
-                    node.clock_pub.publish(Clock(clock=_time(log_ns)))
+                    node.clock_pub.publish(Clock(clock=stamp_from_ns(log_ns)))
                 node.publishers_[remap.get(topic, topic)].publish(raw)
                 published += 1
                 if options.lockstep and topic.endswith("/sensor"):
-                    if not node.wait_answer(topic.rsplit("/", 1)[0], _block_of(raw)):
+                    if not node.wait_answer(topic.rsplit("/", 1)[0], sensor_block_number(raw)):
                         print(f"replay: no answer from {', '.join(options.lockstep)} within "
                               f"{options.lockstep_timeout_s:g} s; going on", file=out)
                 if time.monotonic() - last_report > 2.0:
@@ -159,10 +156,6 @@ def replay(recording, options: ReplayOptions = ReplayOptions(), out=sys.stdout) 
         node.destroy_node()
     print(f"replay finished: {published} messages", file=out)
     return published
-
-
-def _time(nanoseconds: int) -> Time:
-    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 
 def _wait_for_subscribers(node: _Replayer, timeout_s: float) -> None:

@@ -4,37 +4,30 @@ Any recording whose actuator voltage excites the band (a chirp: ``config/scenari
 is seed 000's 10-1800 Hz, 0.2 V sweep) gives its axis's modes through
 ``nanopos_plant.identify.identify`` (H1 with coherence, peak picking, then a least-squares fit
 with the zero-order hold; docs/identify.md). The recorded truth (the rig's ``truth`` at the
-start) is printed beside the fit, as seed 000's Table I is beside its Fig. 2.
+start) is printed beside the fit, as seed 000's Table I is beside its Fig. 2. The recording is
+read by ``recording.read_recording``.
 """
 from __future__ import annotations
 
 import math
 import sys
 
-import numpy as np
-
 from nanopos_plant.identify import identify
 
-from .bag import BagReader, resolve_recording
+from .bag import resolve_recording
+from .recording import read_recording
 
 __all__ = ["axis_records", "identify_recording"]
 
 
 def axis_records(recording, namespace: str = "/x"):
     """``(actuator_v, sensor_v, sample_time_s, truth)`` of one axis of a recording; ``truth``
-    is the first recorded ``truth`` message (None if there is none)."""
-    sensor, truth = f"{namespace.rstrip('/')}/sensor", f"{namespace.rstrip('/')}/truth"
-    actuator, measured, sample_time_s, first_truth = [], [], None, None
-    for topic, _, _, msg in BagReader(resolve_recording(recording)).messages([sensor, truth]):
-        if topic == sensor:
-            actuator.append(np.asarray(msg.actuator_v, float))
-            measured.append(np.asarray(msg.sensor_v, float))
-            sample_time_s = msg.sample_time_s
-        elif first_truth is None:
-            first_truth = msg
-    if not actuator:
-        raise ValueError(f"recording {recording}: no {sensor} blocks")
-    return np.concatenate(actuator), np.concatenate(measured), sample_time_s, first_truth
+    is the first recorded ``truth`` (a ``recording.TruthRecord``, None if there is none)."""
+    axis = read_recording(resolve_recording(recording)).axes.get(namespace.rstrip("/") or "/")
+    if axis is None or not axis.blocks:
+        raise ValueError(f"recording {recording}: no {namespace.rstrip('/')}/sensor blocks")
+    return (axis.actuator_v, axis.sensor_v, axis.sample_time_s,
+            axis.truth[0] if axis.truth else None)
 
 
 def identify_recording(recording, *, namespace: str = "/x", n_modes: int = 4,

@@ -1,10 +1,11 @@
 """What a run did, read back from its recording: blocks, timing, truth, estimates, tunings,
-tracking errors. The launcher prints it; ``nanopos report`` builds on it.
+tracking errors, and the recorded counts against those the nodes report published. The
+launcher prints it (:func:`summarize`).
 
-Its cost stays a few seconds for long runs: messages are decoded with rclpy's C
-deserialisation (``/clock`` and ``scalars`` only counted), and the comparison with the
-truth-tuned loop re-simulates only up to ``TRUTH_WINDOW_S`` past the first retune after the
-first plant change, each window capped at that length (the summary prints the windows used).
+The recording is read once by ``recording.read_recording`` (its cost: docs/performance.md,
+"long-run summary"). The comparison with the truth-tuned loop re-simulates only up to
+``TRUTH_WINDOW_S`` past the first retune after the first plant change, each window capped at
+that length (the summary prints the windows used).
 """
 from __future__ import annotations
 
@@ -14,16 +15,13 @@ import pathlib
 from typing import Mapping
 
 import numpy as np
-from rclpy.serialization import deserialize_message
 
-from nanopos_common.stamps import seconds
 from nanopos_controller.metrics import rms
 
-from .bag import BagReader
-from .messages import message_class
 from .pipeline import run_truth_tuned
+from .recording import AxisRecording, Recording, read_recording
 
-__all__ = ["AxisSummary", "RunSummary", "summarize", "read_axes", "compare_with_truth",
+__all__ = ["AxisSummary", "RunSummary", "summarize", "axis_summaries", "compare_with_truth",
            "TRUTH_WINDOW_S"]
 
 TRUTH_WINDOW_S = 1.0     # longest window compared with the truth-tuned loop, simulated s
@@ -112,72 +110,59 @@ class RunSummary:
         return "\n".join(lines)
 
 
-def read_axes(bag_dir: pathlib.Path):
-    """Per-axis summaries and per-topic counts of a recording; also whether it was complete."""
-    reader = BagReader(bag_dir)
+def axis_summaries(recording: Recording) -> dict[str, AxisSummary]:
+    """Per-axis summaries of a recording: one for each namespace with a topic other than
+    ``/clock`` and ``scalars``, in the order of their first message."""
     axes: dict[str, AxisSummary] = {}
-    counts: dict[str, int] = {}
-    errors: dict[str, list] = {}
-    sensor: dict[str, list] = {}
-    truth_f1: dict[str, list] = {}
-    classes: dict[str, type] = {}
-    for topic, type_name, log_ns, data in reader.messages(decode=False):
-        counts[topic] = counts.get(topic, 0) + 1
-        namespace = topic.rsplit("/", 1)[0] or "/"
-        leaf = topic.rsplit("/", 1)[1]
-        if namespace == "" or leaf in _COUNTED_ONLY:
-            continue
-        if type_name not in classes:
-            classes[type_name] = message_class(type_name)
-        msg = deserialize_message(data, classes[type_name])
-        axis = axes.setdefault(namespace, AxisSummary(namespace))
-        if leaf == "sensor":
-            expected = axis.samples
-            if axis.blocks and msg.first_sample != expected:
-                axis.continuous = False
-                axis.gaps += 1
-            axis.blocks += 1
-            axis.samples = msg.first_sample + len(msg.sensor_v)
-            axis.sample_time_s = msg.sample_time_s
-            errors.setdefault(namespace, []).append(
-                np.asarray(msg.sensor_v) - np.asarray(msg.reference))
-            sensor.setdefault(namespace, []).append(np.asarray(msg.sensor_v))
-        elif leaf == "truth":
-            f1_hz = msg.omega_n_rad_s[0] / (2 * math.pi)
-            time_s = seconds(msg.header.stamp)
-            axis.truth.append((time_s, f1_hz, msg.reason))
-            truth_f1.setdefault(namespace, []).append((time_s, f1_hz))
-        elif leaf == "estimate":
-            axis.estimates_total += 1
-            if msg.converged:
-                time_s = seconds(msg.header.stamp)
-                f_hz = msg.omega_n_rad_s / (2 * math.pi)
-                true_hz = [f for t, f in truth_f1.get(namespace, []) if t <= time_s]
-                err = 100 * (f_hz / true_hz[-1] - 1) if true_hz else math.nan
-                axis.estimates_converged.append((time_s, f_hz, msg.zeta, msg.sigma, err))
-        elif leaf == "tuning":
-            if msg.accepted:
-                axis.tunings_accepted += 1
-                axis.tuning_blocks.append(msg.block)
-            else:
-                time_s = seconds(msg.header.stamp)
-                axis.tunings_refused.append((time_s, msg.reason))
-        elif leaf == "diagnostics":
-            for status in msg.status:
-                values = {kv.key: kv.value for kv in status.values}
-                if status.name.endswith("/rig") and "real_time_factor" in values:
-                    axis.real_time_factor = float(values["real_time_factor"])
-                    axis.deadline_misses = int(values.get("deadline_misses", 0))
-                for node, (key, _, _) in _PUBLISHED.items():
-                    if status.name.endswith(f"/{node}") and key in values:
-                        axis.published[node] = int(values[key])
-    for namespace, chunks in errors.items():
-        e = np.concatenate(chunks)
-        axes[namespace].tracking_rms_v = float(np.sqrt(np.mean(e**2)))
-        axes[namespace].tracking_max_v = float(np.max(np.abs(e)))
-    for namespace, chunks in sensor.items():
-        axes[namespace].sensor_v = np.concatenate(chunks)
-    return axes, counts, reader
+    for topic in recording.counts:
+        namespace, _, leaf = topic.rpartition("/")
+        namespace = namespace or "/"
+        if leaf not in _COUNTED_ONLY and namespace not in axes:
+            axes[namespace] = _axis_summary(namespace, recording.axes.get(namespace))
+    return axes
+
+
+def _axis_summary(namespace: str, recorded: AxisRecording | None) -> AxisSummary:
+    axis = AxisSummary(namespace)
+    if recorded is None:
+        return axis
+    if recorded.blocks:
+        axis.blocks, axis.samples = recorded.blocks, recorded.end_sample
+        axis.sample_time_s = recorded.sample_time_s
+        axis.gaps = recorded.gaps
+        axis.continuous = axis.gaps == 0
+        e = recorded.sensor_v - recorded.reference
+        axis.tracking_rms_v = float(np.sqrt(np.mean(e**2)))
+        axis.tracking_max_v = float(np.max(np.abs(e)))
+        axis.sensor_v = recorded.sensor_v
+    axis.truth = [(t.time_s, t.omega_n_rad_s[0] / (2 * math.pi), t.reason)
+                  for t in recorded.truth]
+    known, pending = [], list(zip(recorded.truth, axis.truth))
+    for estimate in recorded.estimates:
+        while pending and pending[0][0].index < estimate.index:   # truths read before it
+            known.append(pending.pop(0)[1])
+        if estimate.converged:
+            f_hz = estimate.omega_n_rad_s / (2 * math.pi)
+            true_hz = [f for t, f, _ in known if t <= estimate.time_s]
+            err = 100 * (f_hz / true_hz[-1] - 1) if true_hz else math.nan
+            axis.estimates_converged.append((estimate.time_s, f_hz, estimate.zeta,
+                                             estimate.sigma, err))
+    axis.estimates_total = len(recorded.estimates)
+    for tuning in recorded.tunings:
+        if tuning.accepted:
+            axis.tunings_accepted += 1
+            axis.tuning_blocks.append(tuning.block)
+        else:
+            axis.tunings_refused.append((tuning.time_s, tuning.reason))
+    for status in recorded.diagnostics:
+        values = status.values
+        if status.name.endswith("/rig") and "real_time_factor" in values:
+            axis.real_time_factor = float(values["real_time_factor"])
+            axis.deadline_misses = int(values.get("deadline_misses", 0))
+        for node, (key, _, _) in _PUBLISHED.items():
+            if status.name.endswith(f"/{node}") and key in values:
+                axis.published[node] = int(values[key])
+    return axis
 
 
 def compare_with_truth(axis: AxisSummary, scenario, namespace: str) -> None:
@@ -214,10 +199,11 @@ def summarize(run_dir: pathlib.Path, bag_dir: pathlib.Path | None, scenario, wal
     axes, counts, complete = {}, {}, True
     if bag_dir is not None:
         try:
-            axes, counts, reader = read_axes(bag_dir)
-            complete = reader.complete
+            recording = read_recording(bag_dir)
+            axes, counts = axis_summaries(recording), recording.counts
+            complete = recording.complete
             if not complete:
-                problems.append(reader.problem)
+                problems.append(recording.problem)
         except ValueError as err:
             problems.append(str(err))
             complete = False

@@ -111,7 +111,8 @@ def topic_info(topic: str, verbose: bool = False, out=sys.stdout) -> int:
 
 def echo(topic: str, *, once: bool = False, field: str | None = None, no_arr: bool = False,
          as_csv: bool = False, count: int = 0, wait_s: float = 5.0, out=sys.stdout) -> int:
-    from .messages import flatten, message_class, select_field, summarise_arrays, to_plain, to_yaml
+    from .message_types import message_class
+    from .message_views import flatten, select_field, summarise_arrays, to_plain, to_yaml
 
     node = tool_node("nanopos_topic_echo")
     received = 0
@@ -155,7 +156,7 @@ def echo(topic: str, *, once: bool = False, field: str | None = None, no_arr: bo
 def hz(topic: str, *, window: int = 1000, duration_s: float = 0.0, wait_s: float = 5.0,
        out=sys.stdout) -> int:
     """Print the average rate every second (and at the end when ``duration_s`` is given)."""
-    from .messages import message_class
+    from .message_types import message_class
 
     node = tool_node("nanopos_topic_hz")
     wall, sim = [], []

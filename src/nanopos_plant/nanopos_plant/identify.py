@@ -6,11 +6,10 @@ fits it with the sum of lightly damped modes of Table I,
 module does both steps on plain arrays, so that a script, a test and a command run the same
 code:
 
-1. :func:`frf_h1`: the H1 estimate ``H = P_uy / P_uu`` from Welch-averaged (cross) spectra of
+1. ``frf.frf_h1``: the H1 estimate ``H = P_uy / P_uu`` from Welch-averaged (cross) spectra of
    the actuator ``u`` and sensor ``y``, with the magnitude-squared coherence
-   ``gamma**2 = |P_uy|**2 / (P_uu P_yy)``. With segments of one period of a periodic
-   excitation and a rectangular window, each bin is an exact sample of the sampled system's
-   response in steady state, and the coherence measures the noise alone.
+   ``gamma**2 = |P_uy|**2 / (P_uu P_yy)`` (``nanopos_plant.frf``, which ``nanopos report``'s
+   FRF uses too).
 2. :func:`pick_peaks`: starting values by peak picking (peak frequency, half-power width for
    ``zeta``) and, for the poles so found, the residues ``sigma_i**2`` by linear least squares.
    Modes the band does not show as peaks (seed 000's mode 4 at 2325 Hz lies above the
@@ -48,41 +47,14 @@ import math
 import numpy as np
 from scipy import optimize, signal
 
+from .frf import FrequencyResponse, frf_h1
 from .modal import ModalPlant
 
-__all__ = ["FrequencyResponse", "ModalFit", "frf_h1", "pick_peaks", "fit_modes", "identify"]
+__all__ = ["ModalFit", "pick_peaks", "fit_modes", "identify"]
 
 _ZETA_BOUNDS = (1e-6, 0.5)
 _SPAN = 4.0
 _MAX_WEIGHT_COHERENCE = 1.0 - 1e-9
-
-
-@dataclasses.dataclass(frozen=True)
-class FrequencyResponse:
-    """A measured frequency response ``y/u`` and its quality, one entry per bin.
-
-    Attributes
-    ----------
-    frequency_hz : numpy.ndarray
-    response : numpy.ndarray
-        Complex H1 estimate ``P_uy / P_uu``.
-    coherence : numpy.ndarray
-        Magnitude-squared coherence in [0, 1].
-    input_power : numpy.ndarray
-        ``P_uu`` (V**2/Hz), to tell the excited bins from the others.
-    segments : int
-        Number of averaged segments.
-    """
-
-    frequency_hz: np.ndarray
-    response: np.ndarray
-    coherence: np.ndarray
-    input_power: np.ndarray
-    segments: int
-
-    def select(self, mask) -> "FrequencyResponse":
-        return FrequencyResponse(self.frequency_hz[mask], self.response[mask],
-                                 self.coherence[mask], self.input_power[mask], self.segments)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -138,57 +110,6 @@ def _band(band_hz):
     if not (math.isfinite(low) and math.isfinite(high) and 0.0 <= low < high):
         raise ValueError(f"band_hz must satisfy 0 <= low < high, got {band_hz!r}")
     return low, high
-
-
-def frf_h1(actuator_v, sensor_v, sample_time_s: float, *, segment_samples: int | None = None,
-           window: str = "hann", overlap: float = 0.5) -> FrequencyResponse:
-    """H1 estimate of ``y/u`` with coherence, from Welch-averaged spectra.
-
-    Parameters
-    ----------
-    actuator_v, sensor_v : array_like
-        ``u`` and ``y`` over the same samples (1-D, equal length, finite).
-    sample_time_s : float
-    segment_samples : int, optional
-        Samples per segment; default the whole record (one segment: the coherence is then 1
-        everywhere and says nothing).
-    window : str
-        A ``scipy.signal.get_window`` name; ``"boxcar"`` for whole periods of a periodic
-        excitation.
-    overlap : float
-        Fraction of a segment shared with the next, in [0, 1).
-
-    Returns
-    -------
-    FrequencyResponse
-        Bins from 0 to the Nyquist frequency.
-    """
-    u = np.asarray(actuator_v, float)
-    y = np.asarray(sensor_v, float)
-    if u.ndim != 1 or u.shape != y.shape or u.size < 4:
-        raise ValueError(f"actuator and sensor must be 1-D arrays of equal length >= 4, got "
-                         f"shapes {u.shape} and {y.shape}")
-    if not (np.all(np.isfinite(u)) and np.all(np.isfinite(y))):
-        raise ValueError("actuator and sensor samples must be finite")
-    fs_hz = 1.0 / _positive("sample_time_s", sample_time_s)
-    n = u.size if segment_samples is None else segment_samples
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 4 <= n <= u.size:
-        raise ValueError(f"segment_samples must be an integer in 4..{u.size}, got "
-                         f"{segment_samples!r}")
-    if not (isinstance(overlap, (int, float)) and 0.0 <= overlap < 1.0):
-        raise ValueError(f"overlap must be in [0, 1), got {overlap!r}")
-    n = int(n)
-    n_overlap = int(round(overlap * n))
-    kwargs = dict(fs=fs_hz, window=window, nperseg=n, noverlap=n_overlap, detrend=False)
-    frequency_hz, p_uy = signal.csd(u, y, **kwargs)
-    _, p_uu = signal.welch(u, **kwargs)
-    _, p_yy = signal.welch(y, **kwargs)
-    segments = 1 + (u.size - n) // (n - n_overlap)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        response = p_uy / p_uu
-        coherence = np.clip(np.abs(p_uy) ** 2 / (p_uu * p_yy), 0.0, 1.0)
-    coherence = np.where(np.isfinite(coherence), coherence, 0.0)
-    return FrequencyResponse(frequency_hz, response, coherence, p_uu, segments)
 
 
 def _measurement(frequency_hz, hold_s, delay_s):
@@ -387,11 +308,11 @@ def identify(actuator_v, sensor_v, sample_time_s: float, *, n_modes: int = 4, ba
              segment_samples: int | None = None, window: str = "hann", overlap: float = 0.5,
              min_coherence: float = 0.9, zero_order_hold: bool = True, delay_s: float = 0.0,
              fit_delay: bool = False) -> ModalFit:
-    """The modes of a stage from its actuator and sensor records: :func:`frf_h1`, then
+    """The modes of a stage from its actuator and sensor records: ``frf.frf_h1``, then
     :func:`fit_modes` (seed 000, Sec. III and Table I).
 
     ``zero_order_hold``: the actuator holds each sample (``hold_s = sample_time_s`` in
-    :func:`fit_modes`). The other keywords are those of :func:`frf_h1` and :func:`fit_modes`.
+    :func:`fit_modes`). The other keywords are those of ``frf.frf_h1`` and :func:`fit_modes`.
     """
     if not isinstance(zero_order_hold, bool):
         raise ValueError(f"zero_order_hold must be a bool, got {zero_order_hold!r}")

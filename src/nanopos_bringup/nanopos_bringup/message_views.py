@@ -1,31 +1,18 @@
 """Generic views of ROS messages (rclpy objects or mcap_ros2 decoded ones) for inspection:
-nested dicts, YAML text, field paths, array summaries and CSV rows."""
+nested dicts, YAML text, field paths, array summaries and CSV rows (``nanopos topic echo``).
+
+A type's class by its name is ``message_types.message_class``.
+"""
 from __future__ import annotations
 
 import array
-import importlib
 import math
 from typing import Any
 
 import numpy as np
 import yaml
 
-__all__ = ["message_class", "to_plain", "to_yaml", "select_field", "summarise_arrays",
-           "flatten"]
-
-
-def message_class(type_name: str):
-    """``pkg/msg/Type`` (or ``pkg/Type``) to its rclpy class."""
-    parts = type_name.split("/")
-    if len(parts) == 2:
-        parts = [parts[0], "msg", parts[1]]
-    if len(parts) != 3:
-        raise ValueError(f"not a message type: {type_name!r}")
-    try:
-        return getattr(importlib.import_module(f"{parts[0]}.{parts[1]}"), parts[2])
-    except (ImportError, AttributeError):
-        raise ValueError(f"message type {type_name!r} cannot be imported (is the workspace "
-                         "sourced?)") from None
+__all__ = ["to_plain", "to_yaml", "select_field", "summarise_arrays", "flatten"]
 
 
 def _fields(message) -> list[str]:

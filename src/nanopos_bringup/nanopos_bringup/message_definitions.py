@@ -1,8 +1,10 @@
-"""Full ROS 2 message definitions, the way rosbag2 stores them as MCAP ``ros2msg`` schemas.
+"""ROS 2 message definition text (``ros2msg``): the schema a recording stores for a type
+(``rosbag2_format``) and the Foxglove bridge serves for a channel or a service.
 
-The definition of a type is its ``.msg`` text followed, for every type it uses (recursively),
-by a separator line of 80 ``=``, a line ``MSG: package/Type`` and that type's text. The ``.msg``
-files come from the ament index (``share/<package>/msg/<Type>.msg``).
+The full definition of a type is its ``.msg`` text followed, for every type it uses
+(recursively), by a separator line of 80 ``=``, a line ``MSG: package/Type`` and that type's
+text. The ``.msg`` and ``.srv`` files come from the ament index
+(``share/<package>/msg/<Type>.msg``). A type's class is ``message_types``.
 """
 from __future__ import annotations
 
@@ -13,7 +15,7 @@ import re
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 
 __all__ = ["definition_file", "message_text", "full_definition", "definition_with_dependencies",
-           "starts_with_stamp"]
+           "starts_with_stamp", "definition_fields"]
 
 _PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
                "int32", "uint32", "int64", "uint64", "string", "wstring"}
@@ -95,6 +97,20 @@ def definition_with_dependencies(text: str, package: str, root: str = "") -> str
         parts.append(f"{_SEPARATOR}\nMSG: {dependency}\n{text.rstrip(chr(10))}")
         queue.extend(_field_types(text, dependency.split("/")[0]))
     return "\n".join(parts) + "\n"
+
+
+def definition_fields(definition: str) -> dict[str, tuple[tuple[str, str], ...]]:
+    """The fields of each type of a full definition text, ``(type, name)`` as written, in
+    order, constants excluded: the root type under ``""``, each dependency under the
+    ``pkg/Type`` of its ``MSG:`` line."""
+    sections = {}
+    for i, section in enumerate(definition.split(_SEPARATOR)):
+        key = ""
+        if i:
+            header, _, section = section.lstrip("\n").partition("\n")
+            key = header.removeprefix("MSG:").strip()
+        sections[key] = tuple(_field_lines(section))
+    return sections
 
 
 @functools.lru_cache(maxsize=None)

@@ -1,0 +1,558 @@
+"""One pass over a recording into typed per-axis records: :func:`read_recording`.
+
+For each axis namespace (``/<axis>/<topic>`` with the graph's type, ``scenario.GRAPH_TOPICS``)
+it gathers the rig's sensor blocks (the reference, actuator and sensor samples concatenated,
+and per block its index, first sample, size, mode and law), the truth changes, the estimator's
+answers, the controller's tunings, the supervisor's modes and the diagnostics statuses; for the
+whole file the messages per topic, the last log time and whether the file was complete. The
+launcher's summary (``summary``), ``nanopos report`` and ``nanopos identify`` read through it;
+``nanopos replay`` walks the raw bytes with ``bag.BagReader`` and takes a sensor block's number
+from :func:`sensor_block_number`.
+
+The graph's messages are decoded straight from their CDR bytes (little-endian, each primitive
+aligned to its size from the start of the payload; arrays by ``numpy.frombuffer``), several
+times faster than rclpy's or ``mcap_ros2``'s deserialisation (docs/performance.md). A channel
+whose schema is not the layout the decoders read (a recording made with other message
+definitions) is decoded by ``mcap_ros2`` instead, into the same records; ``fast=False`` does so
+for every channel. ``tests/bringup/test_recording.py`` checks both against ``mcap_ros2``.
+``/clock``, ``scalars`` and any other topic are counted only.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import pathlib
+import struct
+from typing import NamedTuple
+
+import numpy as np
+from mcap.exceptions import McapError
+from mcap_ros2.decoder import DecoderFactory
+
+from nanopos_common.stamps import seconds
+
+from .bag import BagReader, RecordedChannel
+from .message_definitions import definition_fields
+from .scenario import GRAPH_TOPICS
+
+__all__ = ["Stamp", "TruthRecord", "EstimateRecord", "TuningRecord", "ModeRecord",
+           "StatusRecord", "AxisRecording", "Recording", "read_recording",
+           "sensor_block_number", "DECODED_TOPICS"]
+
+# the axis topics decoded; the others (``scalars``, the per-block reduction for live plotters)
+# say nothing the sensor blocks do not
+DECODED_TOPICS = ("sensor", "truth", "estimate", "tuning", "mode", "diagnostics")
+
+
+class Stamp(NamedTuple):
+    """A ``builtin_interfaces/Time`` read from CDR bytes (for ``stamps.seconds``)."""
+
+    sec: int
+    nanosec: int
+
+
+class TruthRecord(NamedTuple):
+    """A ``truth`` message: the plant's modes from ``first_sample`` on (ModalParameters)."""
+
+    index: int               # position of the message in the recording, from 0
+    time_s: float
+    first_sample: int
+    omega_n_rad_s: tuple
+    zeta: tuple
+    sigma: tuple
+    static_gain: float
+    reason: str
+
+
+class EstimateRecord(NamedTuple):
+    """An ``estimate`` message (ParameterEstimate), or the estimate a tuning came from."""
+
+    index: int
+    time_s: float
+    block: int
+    mode: int
+    method: str
+    converged: bool
+    omega_n_rad_s: float
+    sigma: float
+    zeta: float
+    convergence_ratio: float
+    operation_time_s: float
+    restarts: int
+    forgetting_factor: float
+    reason: str
+
+
+class TuningRecord(NamedTuple):
+    """A ``tuning`` message (ControllerTuning): gains by name, accepted or refused."""
+
+    index: int
+    time_s: float
+    block: int
+    scheme: str
+    accepted: bool
+    reason: str
+    names: tuple
+    values: tuple
+    estimate: EstimateRecord
+
+
+class ModeRecord(NamedTuple):
+    """A ``mode`` message (SupervisorMode)."""
+
+    index: int
+    time_s: float
+    block: int
+    mode: int
+    closed_loop_observer: float
+    open_loop_observer: float
+    identification_std_v: float
+    reason: str
+
+
+class StatusRecord(NamedTuple):
+    """One status of a ``diagnostics`` message, at the message's stamp."""
+
+    index: int
+    time_s: float
+    name: str
+    level: int
+    message: str
+    hardware_id: str
+    values: dict
+
+
+def _empty(dtype) -> np.ndarray:
+    return np.empty(0, dtype)
+
+
+@dataclasses.dataclass
+class AxisRecording:
+    """What one axis namespace recorded. Per block (one entry per sensor block, in file
+    order): ``block_index``, ``block_first_sample``, ``block_samples``, ``block_mode``,
+    ``block_scheme``, ``block_time_s``; per sample: ``reference``, ``actuator_v``,
+    ``sensor_v`` (the blocks' arrays concatenated)."""
+
+    namespace: str
+    sample_time_s: float = math.nan          # of the last block
+    block_index: np.ndarray = dataclasses.field(default_factory=lambda: _empty(np.int64))
+    block_first_sample: np.ndarray = dataclasses.field(default_factory=lambda: _empty(np.int64))
+    block_samples: np.ndarray = dataclasses.field(default_factory=lambda: _empty(np.int64))
+    block_mode: np.ndarray = dataclasses.field(default_factory=lambda: _empty(np.int64))
+    block_scheme: list = dataclasses.field(default_factory=list)
+    block_time_s: np.ndarray = dataclasses.field(default_factory=lambda: _empty(float))
+    reference: np.ndarray = dataclasses.field(default_factory=lambda: _empty(float))
+    actuator_v: np.ndarray = dataclasses.field(default_factory=lambda: _empty(float))
+    sensor_v: np.ndarray = dataclasses.field(default_factory=lambda: _empty(float))
+    truth: list = dataclasses.field(default_factory=list)         # TruthRecord
+    estimates: list = dataclasses.field(default_factory=list)     # EstimateRecord
+    tunings: list = dataclasses.field(default_factory=list)       # TuningRecord
+    modes: list = dataclasses.field(default_factory=list)         # ModeRecord
+    diagnostics: list = dataclasses.field(default_factory=list)   # StatusRecord
+
+    @property
+    def blocks(self) -> int:
+        return int(self.block_index.size)
+
+    @property
+    def end_sample(self) -> int:
+        """One past the last sample index recorded (0 without blocks)."""
+        if not self.blocks:
+            return 0
+        return int(self.block_first_sample[-1] + self.block_samples[-1])
+
+    @property
+    def gaps(self) -> int:
+        """Blocks whose first sample does not follow the previous block's last."""
+        ends = self.block_first_sample[:-1] + self.block_samples[:-1]
+        return int(np.count_nonzero(self.block_first_sample[1:] != ends))
+
+    @property
+    def sample_index(self) -> np.ndarray:
+        """Each sample's index since the run's start."""
+        starts = np.concatenate([[0], np.cumsum(self.block_samples)[:-1]])
+        return (np.repeat(self.block_first_sample - starts, self.block_samples)
+                + np.arange(self.sensor_v.size))
+
+    def last_status(self, node: str, key: str | None = None) -> dict | None:
+        """The values of the last diagnostics status named ``.../<node>`` (holding ``key``,
+        when given); None when there is none."""
+        suffix = f"/{node}"
+        for status in reversed(self.diagnostics):
+            if status.name.endswith(suffix) and (key is None or key in status.values):
+                return status.values
+        return None
+
+
+@dataclasses.dataclass
+class Recording:
+    """A recording read in one pass."""
+
+    path: pathlib.Path                 # the .mcap file
+    axes: dict                         # namespace -> AxisRecording, by first message
+    counts: dict                       # topic -> messages, by first message
+    types: dict                        # topic -> pkg/msg/Type
+    messages: int
+    last_log_time_ns: int
+    complete: bool
+    problem: str
+
+    @property
+    def last_time_s(self) -> float:
+        return self.last_log_time_ns * 1e-9
+
+
+# --- CDR ---------------------------------------------------------------------------------
+# Positions count from the start of the bytes; the payload starts at byte 4, a multiple of 8
+# less 4, so that a primitive of size n sits at a position p with (p - 4) % n == 0, and
+# ``p + (4 - p) % n`` is the first such position from p.
+
+_U32, _U64, _F64 = struct.Struct("<I"), struct.Struct("<Q"), struct.Struct("<d")
+_HEADER_HEAD = struct.Struct("<iII")      # stamp sec, nanosec; frame_id length
+_SENSOR_FIXED = struct.Struct("<QQdB3xI")  # block, first_sample, sample_time_s, mode; scheme length
+_BLOCK_MODE = struct.Struct("<QB")        # block, mode
+_ESTIMATE_FIXED = struct.Struct("<5dI")   # omega, sigma, zeta, ratio, operation time; restarts
+_MODE_FIXED = struct.Struct("<3d")
+
+
+def _check(buf) -> None:
+    if len(buf) < 4 or buf[1] != 1:
+        raise ValueError("not little-endian CDR")
+
+
+def _header(buf, pos: int) -> tuple[float, int]:
+    """A ``std_msgs/Header`` at ``pos``: its stamp in seconds (the frame id skipped), and the
+    position after it."""
+    pos += (4 - pos) % 4
+    sec, nanosec, n = _HEADER_HEAD.unpack_from(buf, pos)
+    return seconds(Stamp(sec, nanosec)), pos + 12 + n
+
+
+def _string(buf, pos: int) -> tuple[str, int]:
+    pos += (4 - pos) % 4
+    (n,) = _U32.unpack_from(buf, pos)
+    return str(buf[pos + 4:pos + 3 + n], "utf-8"), pos + 4 + n
+
+
+def _strings(buf, pos: int) -> tuple[tuple, int]:
+    pos += (4 - pos) % 4
+    (n,) = _U32.unpack_from(buf, pos)
+    pos += 4
+    out = []
+    for _ in range(n):
+        text, pos = _string(buf, pos)
+        out.append(text)
+    return tuple(out), pos
+
+
+def _float64s(buf, pos: int) -> tuple[np.ndarray, int]:
+    pos += (4 - pos) % 4
+    (n,) = _U32.unpack_from(buf, pos)
+    pos += 4
+    if n:
+        pos += (4 - pos) % 8
+    return np.frombuffer(buf, "<f8", n, pos), pos + 8 * n
+
+
+def _fixed(layout: struct.Struct, align: int, buf, pos: int) -> tuple[tuple, int]:
+    pos += (4 - pos) % align
+    return layout.unpack_from(buf, pos), pos + layout.size
+
+
+def sensor_block_number(data) -> int:
+    """``block`` of a SensorBlock's CDR bytes."""
+    _check(data)
+    _, pos = _header(data, 4)
+    return _fixed(_U64, 8, data, pos)[0][0]
+
+
+def _float64_bytes(buf, pos: int) -> tuple[int, memoryview, int]:
+    """A ``float64[]`` at ``pos``: its length, its elements' bytes and the position after."""
+    pos += (4 - pos) % 4
+    (n,) = _U32.unpack_from(buf, pos)
+    pos += 4
+    if n:
+        pos += (4 - pos) % 8
+    return n, buf[pos:pos + 8 * n], pos + 8 * n
+
+
+def _sensor(buf, index: int) -> tuple:
+    """A SensorBlock: ``(time_s, block, first_sample, sample_time_s, mode, scheme, samples,
+    reference, actuator_v, sensor_v)``, the arrays as their bytes (concatenated, then read
+    by one ``numpy.frombuffer`` each, in ``_AxisBuilder.finish``)."""
+    _check(buf)
+    time_s, pos = _header(buf, 4)
+    (block, first, sample_time_s, mode, n), pos = _fixed(_SENSOR_FIXED, 8, buf, pos)
+    scheme, pos = str(buf[pos:pos + n - 1], "utf-8"), pos + n
+    _, reference, pos = _float64_bytes(buf, pos)
+    _, actuator_v, pos = _float64_bytes(buf, pos)
+    samples, sensor_v, _ = _float64_bytes(buf, pos)
+    return (time_s, block, first, sample_time_s, mode, scheme, samples, reference, actuator_v,
+            sensor_v)
+
+
+def _truth(buf, index: int) -> TruthRecord:
+    _check(buf)
+    time_s, pos = _header(buf, 4)
+    (first,), pos = _fixed(_U64, 8, buf, pos)
+    arrays = []
+    for _ in range(3):
+        values, pos = _float64s(buf, pos)
+        arrays.append(tuple(values.tolist()))
+    (static_gain,), pos = _fixed(_F64, 8, buf, pos)
+    return TruthRecord(index, time_s, first, *arrays, static_gain, _string(buf, pos)[0])
+
+
+def _estimate_at(buf, pos: int, index: int) -> tuple[EstimateRecord, int]:
+    time_s, pos = _header(buf, pos)
+    (block, mode), pos = _fixed(_BLOCK_MODE, 8, buf, pos)
+    method, pos = _string(buf, pos)
+    converged = buf[pos] != 0
+    (omega, sigma, zeta, ratio, op_s, restarts), pos = _fixed(_ESTIMATE_FIXED, 8, buf, pos + 1)
+    (forgetting,), pos = _fixed(_F64, 8, buf, pos)
+    reason, pos = _string(buf, pos)
+    return EstimateRecord(index, time_s, block, mode, method, converged, omega, sigma, zeta,
+                          ratio, op_s, restarts, forgetting, reason), pos
+
+
+def _estimate(buf, index: int) -> EstimateRecord:
+    _check(buf)
+    return _estimate_at(buf, 4, index)[0]
+
+
+def _tuning(buf, index: int) -> TuningRecord:
+    _check(buf)
+    time_s, pos = _header(buf, 4)
+    (block,), pos = _fixed(_U64, 8, buf, pos)
+    scheme, pos = _string(buf, pos)
+    accepted = buf[pos] != 0
+    reason, pos = _string(buf, pos + 1)
+    names, pos = _strings(buf, pos)
+    values, pos = _float64s(buf, pos)
+    estimate, _ = _estimate_at(buf, pos, index)
+    return TuningRecord(index, time_s, block, scheme, accepted, reason, names,
+                        tuple(values.tolist()), estimate)
+
+
+def _mode(buf, index: int) -> ModeRecord:
+    _check(buf)
+    time_s, pos = _header(buf, 4)
+    (block, mode), pos = _fixed(_BLOCK_MODE, 8, buf, pos)
+    observers, pos = _fixed(_MODE_FIXED, 8, buf, pos)
+    return ModeRecord(index, time_s, block, mode, *observers, _string(buf, pos)[0])
+
+
+def _diagnostics(buf, index: int) -> list[StatusRecord]:
+    _check(buf)
+    time_s, pos = _header(buf, 4)
+    (count,), pos = _fixed(_U32, 4, buf, pos)
+    statuses = []
+    for _ in range(count):
+        level = buf[pos]
+        name, pos = _string(buf, pos + 1)
+        message, pos = _string(buf, pos)
+        hardware_id, pos = _string(buf, pos)
+        (pairs,), pos = _fixed(_U32, 4, buf, pos)
+        values = {}
+        for _ in range(pairs):
+            key, pos = _string(buf, pos)
+            values[key], pos = _string(buf, pos)
+        statuses.append(StatusRecord(index, time_s, name, level, message, hardware_id, values))
+    return statuses
+
+
+# The fields the decoders above read, per section of a type's definition text: a channel
+# whose schema differs is decoded by mcap_ros2 (``_from_message``).
+_HEADER = {"std_msgs/Header": "builtin_interfaces/Time stamp; string frame_id",
+           "builtin_interfaces/Time": "int32 sec; uint32 nanosec"}
+_ESTIMATE = ("std_msgs/Header header; uint64 block; uint8 mode; string method; bool converged; "
+             "float64 omega_n_rad_s; float64 sigma; float64 zeta; float64 convergence_ratio; "
+             "float64 operation_time_s; uint32 restarts; float64 forgetting_factor; "
+             "string reason")
+_LAYOUTS = {
+    "sensor": {"": "std_msgs/Header header; uint64 block; uint64 first_sample; "
+                   "float64 sample_time_s; uint8 mode; string scheme; float64[] reference; "
+                   "float64[] actuator_v; float64[] sensor_v"},
+    "truth": {"": "std_msgs/Header header; uint64 first_sample; float64[] omega_n_rad_s; "
+                  "float64[] zeta; float64[] sigma; float64 static_gain; string reason"},
+    "estimate": {"": _ESTIMATE},
+    "tuning": {"": "std_msgs/Header header; uint64 block; string scheme; bool accepted; "
+                   "string reason; string[] names; float64[] values; "
+                   "ParameterEstimate estimate",
+               "nanopos_interfaces/ParameterEstimate": _ESTIMATE},
+    "mode": {"": "std_msgs/Header header; uint64 block; uint8 mode; "
+                 "float64 closed_loop_observer; float64 open_loop_observer; "
+                 "float64 identification_std_v; string reason"},
+    "diagnostics": {"": "std_msgs/Header header; DiagnosticStatus[] status",
+                    "diagnostic_msgs/DiagnosticStatus": "byte level; string name; "
+                    "string message; string hardware_id; KeyValue[] values",
+                    "diagnostic_msgs/KeyValue": "string key; string value"},
+}
+
+
+def _layout(sections: dict) -> dict:
+    return {section: tuple(tuple(field.split()) for field in text.split("; "))
+            for section, text in {**sections, **_HEADER}.items()}
+
+
+_LAYOUT_FIELDS = {leaf: _layout(sections) for leaf, sections in _LAYOUTS.items()}
+
+
+def _fast_decodable(leaf: str, channel: RecordedChannel) -> bool:
+    """Whether the channel's schema has the fields the CDR decoder of ``leaf`` reads."""
+    if channel.schema is None:
+        return False
+    found = definition_fields(bytes(channel.schema.data).decode("utf-8", "replace"))
+    return all(found.get(section) == fields
+               for section, fields in _LAYOUT_FIELDS[leaf].items())
+
+
+# --- records from decoded messages (mcap_ros2) ---------------------------------------------
+
+
+def _estimate_from(m, index: int) -> EstimateRecord:
+    return EstimateRecord(index, seconds(m.header.stamp), m.block, m.mode, m.method,
+                          bool(m.converged), m.omega_n_rad_s, m.sigma, m.zeta,
+                          m.convergence_ratio, m.operation_time_s, m.restarts,
+                          m.forgetting_factor, m.reason)
+
+
+def _from_message(leaf: str, m, index: int):
+    """The record (sensor: the tuple of ``_sensor``) of a message decoded by mcap_ros2."""
+    if leaf == "sensor":
+        return (seconds(m.header.stamp), m.block, m.first_sample, m.sample_time_s, m.mode,
+                m.scheme, len(m.sensor_v), *(np.asarray(a, "<f8").tobytes()
+                                             for a in (m.reference, m.actuator_v, m.sensor_v)))
+    if leaf == "truth":
+        return TruthRecord(index, seconds(m.header.stamp), m.first_sample,
+                           *(tuple(float(v) for v in a) for a in (m.omega_n_rad_s, m.zeta,
+                                                                   m.sigma)),
+                           m.static_gain, m.reason)
+    if leaf == "estimate":
+        return _estimate_from(m, index)
+    if leaf == "tuning":
+        return TuningRecord(index, seconds(m.header.stamp), m.block, m.scheme,
+                            bool(m.accepted), m.reason, tuple(m.names),
+                            tuple(float(v) for v in m.values), _estimate_from(m.estimate, index))
+    if leaf == "mode":
+        return ModeRecord(index, seconds(m.header.stamp), m.block, m.mode,
+                          m.closed_loop_observer, m.open_loop_observer, m.identification_std_v,
+                          m.reason)
+    time_s = seconds(m.header.stamp)
+    return [StatusRecord(index, time_s, s.name, s.level if isinstance(s.level, int)
+                         else s.level[0], s.message, s.hardware_id,
+                         {kv.key: kv.value for kv in s.values}) for s in m.status]
+
+
+# --- the pass ----------------------------------------------------------------------------
+
+_FAST = {"sensor": _sensor, "truth": _truth, "estimate": _estimate, "tuning": _tuning,
+         "mode": _mode, "diagnostics": _diagnostics}
+
+
+class _AxisBuilder:
+    """Gathers the messages of one axis namespace in file order."""
+
+    def __init__(self, namespace: str):
+        self.axis = AxisRecording(namespace)
+        self.blocks: list[tuple] = []
+
+    def add(self, leaf: str, record) -> None:
+        if leaf == "sensor":
+            self.blocks.append(record)
+        elif leaf == "diagnostics":
+            self.axis.diagnostics.extend(record)
+        else:
+            getattr(self.axis, _LISTS[leaf]).append(record)
+
+    def finish(self) -> AxisRecording:
+        axis, blocks = self.axis, self.blocks
+        axis.block_time_s = np.array([b[0] for b in blocks], float)
+        axis.block_index = np.array([b[1] for b in blocks], np.int64)
+        axis.block_first_sample = np.array([b[2] for b in blocks], np.int64)
+        axis.block_mode = np.array([b[4] for b in blocks], np.int64)
+        axis.block_scheme = [b[5] for b in blocks]
+        axis.block_samples = np.array([b[6] for b in blocks], np.int64)
+        if blocks:
+            axis.sample_time_s = blocks[-1][3]
+        for i, name in enumerate(("reference", "actuator_v", "sensor_v")):
+            setattr(axis, name, np.frombuffer(b"".join([b[7 + i] for b in blocks]), "<f8")
+                    .astype(float))
+        return axis
+
+
+_LISTS = {"truth": "truth", "estimate": "estimates", "tuning": "tunings", "mode": "modes"}
+
+
+def _decoder(leaf: str, channel: RecordedChannel, fast: bool):
+    """``f(data, index) -> record`` for the channel of an axis topic ``leaf``."""
+    if fast and _fast_decodable(leaf, channel):
+        return _FAST[leaf]
+    decode = DecoderFactory().decoder_for(channel.message_encoding, channel.schema)
+    if decode is None:
+        raise ValueError(f"{channel.topic}: no cdr encoding and ros2msg schema to decode it by")
+    return lambda data, index: _from_message(leaf, decode(bytes(data)), index)
+
+
+def read_recording(recording: pathlib.Path | str, *, fast: bool = True) -> Recording:
+    """Read a recording (its folder or its ``.mcap`` file) in one pass.
+
+    Parameters
+    ----------
+    recording : path
+        A recording folder or a ``.mcap`` file (``bag.resolve_recording`` takes a run
+        folder to its recording).
+    fast : bool
+        Decode the graph's messages from their CDR bytes (False: all through ``mcap_ros2``).
+
+    Returns
+    -------
+    Recording
+        A file cut short is read up to its last complete message (``complete`` False,
+        ``problem`` saying where it ended).
+
+    Raises
+    ------
+    ValueError
+        No such file or folder, a folder without a ``.mcap`` file, or a message of an axis
+        topic that does not decode (named with its topic and position).
+    """
+    reader = BagReader(recording)
+    builders: dict[str, _AxisBuilder] = {}
+    counts: dict[str, int] = {}
+    types: dict[str, str] = {}
+    handlers: dict[int, tuple] = {}
+    last_ns = 0
+    for channel, log_ns, data in reader.raw():
+        if log_ns > last_ns:
+            last_ns = log_ns
+        handler = handlers.get(channel.id)
+        if handler is None:
+            try:
+                handler = handlers[channel.id] = _handler(channel, builders, fast)
+            except (McapError, ValueError) as err:
+                raise ValueError(f"recording {reader.path}: {err}") from None
+            types.setdefault(channel.topic, channel.type)
+        counts[channel.topic] = counts.get(channel.topic, 0) + 1
+        builder, leaf, decode = handler
+        if decode is not None:
+            index = reader.count - 1
+            try:
+                record = decode(data, index)
+            except (struct.error, ValueError, IndexError, AttributeError, McapError) as err:
+                raise ValueError(f"recording {reader.path}: message {index} ({channel.topic}) "
+                                 f"does not decode: {err}") from None
+            builder.add(leaf, record)
+    return Recording(reader.path, {ns: b.finish() for ns, b in builders.items()}, counts, types,
+                     reader.count, last_ns, reader.complete, reader.problem)
+
+
+def _handler(channel: RecordedChannel, builders: dict, fast: bool) -> tuple:
+    """``(axis builder, leaf, decoder)`` of a channel; the decoder None for the topics only
+    counted."""
+    namespace, _, leaf = channel.topic.rpartition("/")
+    if leaf not in DECODED_TOPICS or GRAPH_TOPICS[leaf] != channel.type:
+        return None, leaf, None
+    namespace = namespace or "/"
+    builder = builders.setdefault(namespace, _AxisBuilder(namespace))
+    return builder, leaf, _decoder(leaf, channel, fast)
