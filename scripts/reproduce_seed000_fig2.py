@@ -12,7 +12,7 @@ rings with a 0.7 s time constant) and H1 is averaged over the next three whole p
 rectangular window (``identify.frf_h1``), so that every 0.5 Hz bin is a steady-state sample of
 the response. ``identify.identify`` then fits four modes over 10-1800 Hz, zero-order hold
 included. For the X axis the script also fits a single sweep (2 s, then 0.5 s at rest) through
-the report's Welch estimate (``nanopos_bringup.report.frf_welch``: Hann segments of half the
+the report's Welch estimate (``nanopos_plant.frf.frf_welch``: Hann segments of half the
 record), as ``nanopos report`` would see it.
 
 Prints Table I beside the fits (``paper | ours | why``) and writes ``fig2_frf.png`` to

@@ -8,7 +8,7 @@ Set-up (Sec. 5): the seed 003 stage (Table 1) in the rig's loop at 50 kHz, 16-bi
 +-15 V (no saturation), the rig's default 0.1 nm sensor noise (1 V/µm), a 50 Hz, 1 µm triangle
 for 1.2 s; errors are the stage error ``r - y`` (``y`` re-simulated from the recorded DAC
 voltage, as ``reproduce_seed003_windup.py`` does), their PSD by Welch (Hann, 2**15 samples,
-1.5 Hz bins) over 0.2-1.2 s, in dB re 1 µm²/Hz. The conditional PI² (``conditional_pi2``, law
+1.5 Hz bins) over 0.2-1.2 s, in dB re 1 µm²/Hz. The conditional PI² (``pi2_law``, law
 ``pi2``) with the nominal (filters at 25 kHz, 0.60 k_i*, 1e5) and optimal (filters at
 849.8 Hz, 8.4 k_i*, 5.7e6) tunings of ``pi2.analyze``, feed-forward eq. (2) with K_d estimated
 online from a start 10 % short (the hardware's situation) or exact. The paper's "781 Hz

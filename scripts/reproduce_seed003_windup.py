@@ -2,7 +2,7 @@
 """Reproduce the experiments of seed 003, Sec. 5, in the rig's loop: anti-windup (Fig. 7) and
 50 Hz tracking with nominal vs optimal tuning (Figs. 5-6).
 
-The conditional-integrator PI² kernel (``nanopos_controller.conditional_pi2``, law ``pi2``)
+The conditional-integrator PI² kernel (``nanopos_controller.pi2_law``, law ``pi2``)
 runs in ``nanopos_rig.sample_loop.SampleLoop`` on the seed 003 stage at 50 kHz with the
 Butterworth filters of the analysis (``pi2.analyze``) and a 16-bit DAC. Errors are the stage
 displacement error ``r - y`` in nm, ``y`` re-simulated before the anti-aliasing filter from

@@ -17,6 +17,8 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from matplotlib.ticker import FuncFormatter
 
+from nanopos_controller.laws import gain_units
+
 __all__ = ["PlotEvents", "gain_unit", "plot_traces", "plot_estimates", "plot_gains",
            "plot_tracking_error", "plot_frf", "save_figure"]
 
@@ -33,7 +35,7 @@ _TUNING_STYLE = {"color": "tab:green", "linestyle": "", "marker": 7, "markersize
 _EVENT_LABELS = {"payload": "plant change (truth)", "mode": "mode switch",
                  "tuning": "accepted tuning"}
 _CHIRP_STYLE = {"color": "gold", "alpha": 0.25}
-_GAIN_UNITS = {"k_ff": "V/V", "k_d": "1/s", "d": "V/V", "k_t": "1/s"}
+_GAIN_UNITS = gain_units()   # every law's parameter units, from its record
 _SUFFIX_UNITS = (("_rad_s", "rad/s"), ("_hz", "Hz"), ("_s", "s"), ("_v", "V"))
 
 

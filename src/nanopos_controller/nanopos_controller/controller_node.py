@@ -67,7 +67,7 @@ class Controller(Node):
         tuning.header.frame_id = self.get_namespace()
         self.tuning_pub.publish(tuning)
         self.counts["accepted" if decision.accepted else "refused"] += 1
-        # the tunings are on the topic (and in the recording); a log line costs 0.2-1 ms here
+        # the tunings are on the topic (and in the recording): no log line per tuning
         # (rclpy finds the caller's file and line with inspect), in the rig's lockstep wait
         if decision.accepted or decision.reason.startswith("rate limit"):
             self.get_logger().debug(f"block {estimate.block}: {decision.reason}")
