@@ -17,8 +17,9 @@ for). Tunings, law changes, mode changes and identification-noise levels are req
 blocks and take effect at the next block boundary; payload events take effect at their own
 sample. In open-loop identification (seed 001, POEDM) an axis runs ``u = r + r2``; its
 closed-loop law, its tuning and its state are set aside meanwhile and resume unchanged on the
-switch back (a tuning that arrives meanwhile is applied to the set-aside law). With a grating (``nanopos_plant.topography``) the loop
-also samples its height at the stage's true position, as the probe of an SPM does.
+switch back (a tuning that arrives meanwhile is applied to the set-aside law). With a grating
+(``nanopos_plant.topography``) the loop also samples its height at the stage's true position,
+as the probe of an SPM does.
 """
 from __future__ import annotations
 
