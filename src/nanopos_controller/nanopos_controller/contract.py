@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any, Callable
 import numpy as np
 
 if TYPE_CHECKING:
-    from .retune import RigContext
+    from .rig_context import RigContext
 
 __all__ = ["ControlLaw", "LinearModel", "TuningRule", "keep_state"]
 
@@ -28,7 +28,7 @@ with inputs ``[r_k, y_k]``, ``x_{k+1} = A x_k + B [r_k, y_k]``, ``u_k = C x_k + 
 
 TuningRule = Callable[[float, float, float, "RigContext"], np.ndarray]
 """``(omega_n_rad_s, zeta, sigma, rig) -> params``: a tuning for the one-mode stage of seed 000,
-eq. 1, on the rig ``rig`` (``retune.RigContext``); ``ValueError`` when there is none."""
+eq. 1, on the rig ``rig`` (``rig_context.RigContext``); ``ValueError`` when there is none."""
 
 
 def keep_state(old_params: np.ndarray, new_params: np.ndarray,

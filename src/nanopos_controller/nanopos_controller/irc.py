@@ -37,7 +37,7 @@ from .contract import ControlLaw
 from .pi_common import DEFAULT_RANGE_V, check_model_tuning, clip, output_range, pushes_out
 
 if TYPE_CHECKING:
-    from .retune import RigContext
+    from .rig_context import RigContext
 
 __all__ = ["LAW", "ALPHA", "BETA", "IrcTuning", "tune_irc", "tuning_rule", "PARAM_NAMES",
            "PARAM_UNITS", "STATE_SIZE", "default_params", "step", "bumpless", "linear_model"]

@@ -49,7 +49,7 @@ from .pi_common import (
 )
 
 if TYPE_CHECKING:
-    from .retune import RigContext
+    from .rig_context import RigContext
 
 __all__ = ["NOTCH_LAW", "ANF_LAW", "PARAM_NAMES", "PARAM_UNITS", "STATE_NAMES", "STATE_SIZE",
            "NotchDesign", "SEED001_ANF_DESIGN", "SEED001_NF_DESIGN", "default_params",

@@ -44,7 +44,7 @@ from .pi2_analysis import Pi2Loop
 from .pi_common import DEFAULT_RANGE_V, check_model_tuning, output_range
 
 if TYPE_CHECKING:
-    from .retune import RigContext
+    from .rig_context import RigContext
 
 __all__ = ["LAW", "PARAM_NAMES", "PARAM_UNITS", "STATE_NAMES", "STATE_SIZE", "default_params",
            "params_from_loop", "step", "bumpless", "linear_model", "filtered_reference",

@@ -45,7 +45,7 @@ from .pi_common import (
 )
 
 if TYPE_CHECKING:
-    from .retune import RigContext
+    from .rig_context import RigContext
 
 __all__ = ["LAW", "PARAM_NAMES", "PARAM_UNITS", "STATE_NAMES", "STATE_SIZE", "PpfDesign",
            "SEED001_DESIGN", "default_params", "ppf_params", "ppf_coefficients", "step",

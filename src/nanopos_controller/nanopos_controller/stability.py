@@ -47,6 +47,7 @@ from nanopos_plant.modal import ModalPlant
 
 from .contract import LinearModel
 from .laws import LAWS, get_law
+from .rig_context import DEFAULT_MIN_MODULUS_MARGIN
 
 __all__ = ["ControllerModel", "CONTROLLER_MODELS", "DEFAULT_MIN_MODULUS_MARGIN",
            "StabilityVerdict", "ClosedLoop", "closed_loop", "check_closed_loop",
@@ -58,7 +59,6 @@ CONTROLLER_MODELS: dict[str, ControllerModel] = {name: law.linear_model
                                                  for name, law in LAWS.items()}
 """Scheme name -> discrete linear model of its kernel (a view of ``laws.LAWS``)."""
 
-DEFAULT_MIN_MODULUS_MARGIN = 0.1
 """Smallest accepted ``min |1 + L|`` (see the module docstring for the reading)."""
 
 _GRID_DECADES = 5  # the log grid spans 1e-5 of Nyquist up to Nyquist
