@@ -12,6 +12,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ControllerTuning.msg"
   "msg/SupervisorMode.msg"
   "msg/BlockScalars.msg"
+  "msg/ScanBlock.msg"
   "srv/EndpointsMatched.srv"
   DEPENDENCIES std_msgs
 )

@@ -163,3 +163,61 @@ def test_poedm_threshold_must_match_the_vff_rls_floor():
     axis["supervisor"] = {"lambda_min": 0.98}
     with pytest.raises(ValueError, match=r"^axes\.x\.supervisor: .*lambda_min.*0\.98"):
         scenario_from_mapping({"axes": {"x": axis}})
+
+
+def _stage_scenario(**stage):
+    return {"stages": {"xy": {"axes": ["x", "y"], **stage}},
+            "axes": {"x": {"rig": {"plant": "seed000_x"}}, "y": {"rig": {"plant": "seed000_y"}}}}
+
+
+def test_a_stage_is_one_rig_carrying_its_axes():
+    scenario = scenario_from_mapping(_stage_scenario(
+        couplings=[{"from": "x", "to": "y", "gain_db": -30}], grating={"pitch": 1.0}))
+    rigs = [n for n in scenario.nodes if n.executable == "rig"]
+    assert [(n.namespace, n.parameters["axes"]) for n in rigs] == [("/xy", ["x", "y"])]
+    assert rigs[0].parameters["y.plant_preset"] == "seed000_y"
+    assert scenario.stages == {"/xy": ("/x", "/y")} and scenario.scans == ("/xy",)
+    assert scenario.groups == ["/xy"] and scenario.group_of("/y") == "/xy"
+    assert "/xy/scan" in scenario.record_topics() and "/y/sensor" in scenario.record_topics()
+    assert set(scenario.rigs) == {"/x", "/y"}
+
+
+def test_a_stage_preset_gives_the_axes_their_front_end_and_couplings():
+    scenario = scenario_from_mapping({
+        "stages": {"s": {"preset": "seed000_xy_piezo", "axes": ["a", "b"]}},
+        "axes": {"a": {"rig": {}}, "b": {"rig": {"hysteresis": {"loop_width": 0.05}}}}})
+    assert scenario.rigs["/a"].hysteresis.loop_width == 0.12     # the preset's
+    assert scenario.rigs["/b"].hysteresis.loop_width == 0.05     # the scenario's wins
+    assert scenario.rigs["/b"].plant.modes[0].omega_n_rad_s == pytest.approx(2 * 3.14159 * 505,
+                                                                            rel=1e-3)
+    rig = next(n for n in scenario.nodes if n.executable == "rig")
+    assert '"from": "a", "to": "b"' in rig.parameters["couplings"]
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda d: d["axes"]["y"]["rig"].update(sample_rate_hz=20000),
+     "stages.xy: axes x and y differ in sample_rate_hz"),
+    (lambda d: d["stages"]["xy"].update(axes=["x"]), "stages.xy.axes: a stage carries two"),
+    (lambda d: d["stages"]["xy"].update(axes=["x", "z"]), "'z' is not an axis"),
+    (lambda d: d["stages"].update(uv={"axes": ["x", "y"]}), "is carried by stage xy already"),
+    (lambda d: d["stages"]["xy"].update(couplings=[{"from": "x", "to": "y", "gain_db": 3}]),
+     "stages.xy.couplings: couplings[1].gain_db"),
+    (lambda d: d["stages"]["xy"].update(preset="no_such_stage"), "no stage preset"),
+    (lambda d: d["axes"]["x"]["rig"].update(hysteresis={"loop_width": 0.7}),
+     "axes.x.rig.hysteresis.loop_width"),
+    (lambda d: d["axes"]["x"]["rig"].update(creep={"speed": 1}), "axes.x.rig.creep.speed"),
+])
+def test_bad_stages_are_refused_where_the_scenario_wrote_them(change, message):
+    data = _stage_scenario()
+    change(data)
+    with pytest.raises(ValueError) as err:
+        scenario_from_mapping(data)
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("name", ["hysteresis_open_vs_closed", "creep_step", "raster",
+                                  "raster_payload"])
+def test_the_piezo_scenarios_load(name):
+    scenario = load_scenario(name)
+    assert all(r.hysteresis is not None and r.creep is not None
+               for r in scenario.rigs.values())

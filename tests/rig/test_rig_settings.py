@@ -120,3 +120,53 @@ def test_defaults_build_a_loop():
 
 def test_total_blocks_from_duration():
     assert rig_settings({"duration_s": 0.3, "block_size": 30}).total_blocks == 300
+
+
+def test_a_stage_takes_its_axes_parameters_prefixed():
+    from nanopos_rig.rig_settings import build_stage_loop, rig_schema, stage_settings
+
+    values = {"axes": ["x", "y"], "y.plant_preset": "seed000_y", "x.hysteresis_loop_width": 0.12,
+              "y.creep_per_decade": 0.03, "x.scheme": "irc",
+              "couplings": '[{"from": "x", "to": "y", "gain_db": -30, "modes": [1, 2]}]',
+              "grating": '{"pitch": 0.5, "step_height": 2.0}'}
+    stage = stage_settings(values)
+    assert list(stage.axes) == ["x", "y"]
+    assert stage.axes["x"].hysteresis.loop_width == 0.12 and stage.axes["x"].creep is None
+    assert stage.axes["y"].creep.per_decade == 0.03 and stage.axes["y"].plant.n_modes == 4
+    assert stage.couplings[0].to_axis == 1 and stage.couplings[0].modes == (1, 2)
+    assert stage.grating.pitch == 0.5
+    names = {p.name for p in rig_schema(["x", "y"])}
+    assert {"x.scheme", "y.scheme", "sample_rate_hz", "couplings"} <= names
+    assert "scheme" not in names
+    assert build_stage_loop(stage).run_stage_block(30).height.shape == (30,)
+
+
+@pytest.mark.parametrize("values, message", [
+    ({"axes": ["x", "y"], "y.scheme": "warp"}, "rig parameter y.scheme: must be one of"),
+    ({"axes": ["x", "x"]}, "must not name an axis twice"),
+    ({"axes": ["x", "1y"]}, "rig parameter axes[2]: must be an identifier"),
+    ({"axes": ["x", "y"], "couplings": '[{"from": "x", "to": "z", "gain_db": -30}]'},
+     "couplings[1].to: must be one of the axes"),
+    ({"axes": ["x", "y"], "couplings": '[{"from": "x", "to": "y", "gain_db": 6}]'},
+     "couplings[1].gain_db: must be a number in [-200, 0] dB"),
+    ({"axes": ["x", "y"], "couplings": '[{"from": "x", "to": "y", "gain_db": -30, "m": 1}]'},
+     "couplings[1].m: unknown key"),
+    ({"couplings": '[{"from": "x", "to": "y", "gain_db": -30}]'}, "two axes or more"),
+    ({"grating": '{"pitch": 1.0}'}, "a grating is scanned by a stage of two axes"),
+    ({"hysteresis_feedforward": True}, "rig parameter hysteresis_feedforward: needs a hysteresis"),
+    ({"hysteresis_loop_width": 0.5}, "rig parameter hysteresis_loop_width: must be"),
+    ({"creep_per_decade": -0.01}, "rig parameter creep_per_decade: must be >= 0"),
+])
+def test_stage_settings_are_refused_by_key(values, message):
+    from nanopos_rig.rig_settings import stage_settings
+
+    with pytest.raises(ValueError) as err:
+        stage_settings(values)
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def test_a_one_axis_rig_takes_the_front_end_by_its_own_names():
+    settings = rig_settings({"hysteresis_loop_width": 0.1, "hysteresis_feedforward": True,
+                             "creep_per_decade": 0.02, "dac_min_v": -8.0, "dac_max_v": 6.0})
+    assert settings.hysteresis.stroke_v == 8.0 and settings.hysteresis_feedforward
+    assert build_loop(settings).run_block(30).sensor_v.shape == (30,)

@@ -82,27 +82,27 @@ def node_command(node: NodeLaunch, params_dir: pathlib.Path) -> list[str]:
 
 
 def recorder_is_composed(scenario: Scenario) -> bool:
-    """Whether a composed run's recorder joins the axis's container: with one axis only. A
-    container ends with its rig, and with several axes the recorder must outlive all of them
-    (it would lose the other axes' last messages), so it stays a process of its own."""
-    return scenario.record and len(scenario.rigs) == 1
+    """Whether a composed run's recorder joins the rig's container: with one rig only. A
+    container ends with its rig, and with several rigs the recorder must outlive all of them
+    (it would lose the other rigs' last messages), so it stays a process of its own."""
+    return scenario.record and len(scenario.groups) == 1
 
 
 def container_commands(scenario: Scenario, params_dir: pathlib.Path,
                        recorder_params: pathlib.Path | None = None) -> dict[str, list[str]]:
-    """One ``container`` command per axis, by label ``<namespace>/container``: the axis's
-    peers and its rig, each with its parameters file written to ``params_dir``; the recorder,
-    when given its parameters file, joins the container (one axis only:
+    """One ``container`` command per rig, by label ``<namespace>/container``: the rig and the
+    peers of the axes it carries, each with its parameters file written to ``params_dir``; the
+    recorder, when given its parameters file, joins the container (one rig only:
     ``recorder_is_composed``)."""
     by_axis: dict[str, list] = {}
     if recorder_params is not None:
         if not recorder_is_composed(scenario):
             raise ValueError("the recorder is composed only with a single axis")
-        by_axis[scenario.nodes[0].namespace] = [
+        by_axis[scenario.groups[0]] = [
             ("nanopos_bringup/recorder", RECORDER, recorder_params)]
     for node in scenario.nodes:
         fqn = f"{node.namespace.rstrip('/')}/{node.name}"
-        by_axis.setdefault(node.namespace, []).append(
+        by_axis.setdefault(scenario.group_of(node.namespace), []).append(
             (f"{node.package}/{node.executable}", fqn, _params_file(node, params_dir)))
     executable = str(executable_path("nanopos_bringup", "container"))
     return {f"{namespace}/container": [executable] + container_command(nodes)

@@ -15,7 +15,9 @@ times faster than rclpy's or ``mcap_ros2``'s deserialisation (docs/performance.m
 whose schema is not the layout the decoders read (a recording made with other message
 definitions) is decoded by ``mcap_ros2`` instead, into the same records; ``fast=False`` does so
 for every channel. ``tests/bringup/test_recording.py`` checks both against ``mcap_ros2``.
-``/clock``, ``scalars`` and any other topic are counted only.
+A stage's ``/<stage>/scan`` (the grating's height at the probe, ``ScanBlock``) is gathered
+into a :class:`ScanRecording` per stage, decoded by ``mcap_ros2`` (a few hundred messages a
+run). ``/clock``, ``scalars`` and any other topic are counted only.
 """
 from __future__ import annotations
 
@@ -36,7 +38,7 @@ from .message_definitions import definition_fields
 from .scenario import GRAPH_TOPICS
 
 __all__ = ["Stamp", "TruthRecord", "EstimateRecord", "TuningRecord", "ModeRecord",
-           "StatusRecord", "AxisRecording", "Recording", "read_recording",
+           "StatusRecord", "AxisRecording", "ScanRecording", "Recording", "read_recording",
            "sensor_block_number", "DECODED_TOPICS"]
 
 # the axis topics decoded; the others (``scalars``, the per-block reduction for live plotters)
@@ -185,6 +187,18 @@ class AxisRecording:
 
 
 @dataclasses.dataclass
+class ScanRecording:
+    """A stage's raster scan: the grating's height at the probe and the true positions, per
+    sample, and the axes (namespaces) whose references are the commanded positions."""
+
+    namespace: str
+    axes: tuple[str, ...]
+    first_sample: int
+    height: np.ndarray
+    position: np.ndarray               # (axes, samples)
+
+
+@dataclasses.dataclass
 class Recording:
     """A recording read in one pass."""
 
@@ -196,6 +210,7 @@ class Recording:
     last_log_time_ns: int
     complete: bool
     problem: str
+    scans: dict = dataclasses.field(default_factory=dict)   # stage namespace -> ScanRecording
 
     @property
     def last_time_s(self) -> float:
@@ -522,10 +537,20 @@ def read_recording(recording: pathlib.Path | str, *, fast: bool = True) -> Recor
     counts: dict[str, int] = {}
     types: dict[str, str] = {}
     handlers: dict[int, tuple] = {}
+    scans: dict[str, list] = {}
     last_ns = 0
     for channel, log_ns, data in reader.raw():
         if log_ns > last_ns:
             last_ns = log_ns
+        if channel.type == SCAN_TYPE:
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            types.setdefault(channel.topic, channel.type)
+            if channel.id not in handlers:
+                handlers[channel.id] = (None, "scan", DecoderFactory().decoder_for(
+                    channel.message_encoding, channel.schema))
+            scans.setdefault(channel.topic.rpartition("/")[0] or "/", []).append(
+                handlers[channel.id][2](bytes(data)))
+            continue
         handler = handlers.get(channel.id)
         if handler is None:
             try:
@@ -544,7 +569,21 @@ def read_recording(recording: pathlib.Path | str, *, fast: bool = True) -> Recor
                                  f"does not decode: {err}") from None
             builder.add(leaf, record)
     return Recording(reader.path, {ns: b.finish() for ns, b in builders.items()}, counts, types,
-                     reader.count, last_ns, reader.complete, reader.problem)
+                     reader.count, last_ns, reader.complete, reader.problem,
+                     {ns: _scan(ns, messages) for ns, messages in scans.items()})
+
+
+SCAN_TYPE = "nanopos_interfaces/msg/ScanBlock"
+
+
+def _scan(namespace: str, messages: list) -> ScanRecording:
+    """The scan blocks of a stage, joined in sample order."""
+    messages = sorted(messages, key=lambda m: m.first_sample)
+    axes = tuple(f"/{a}" for a in messages[0].axes)
+    height = np.concatenate([np.asarray(m.height, float) for m in messages])
+    position = np.concatenate([np.asarray(m.position, float).reshape(len(axes), -1)
+                               for m in messages], axis=1)
+    return ScanRecording(namespace, axes, int(messages[0].first_sample), height, position)
 
 
 def _handler(channel: RecordedChannel, builders: dict, fast: bool) -> tuple:

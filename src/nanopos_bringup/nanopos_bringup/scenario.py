@@ -30,6 +30,18 @@ Layout::
           events: [{time_s: 0.1, first_mode_frequency_hz: 505}]
           scheme: open_loop
           tuning: {k_ff: 1.0}
+          hysteresis: {loop_width: 0.12, shape: 1.0}     # the piezo's front end (default: none)
+          creep: {per_decade: 0.02}
+    stages:                    # axes carried by one rig: one sample loop, one DAQ
+      xy:                      # the rig /xy/rig; its axes publish under /x/, /y/
+        preset: seed000_xy_piezo   # config/stages: each axis's plant, DAQ, hysteresis, creep
+                                   # and the couplings, as defaults for what is written here
+        axes: [x, y]
+        couplings: [{from: x, to: y, gain_db: -30, modes: [1]}]
+        grating: {pitch: 2.0, step_height: 1.0}        # the sample a raster scan images
+
+The axes of a stage share its rate, block size and pacing (one sample loop); each keeps its
+own plant, DAQ chain, reference, law and peers.
 """
 from __future__ import annotations
 
@@ -51,13 +63,32 @@ from nanopos_controller.supervisor_settings import SUPERVISOR_PARAMETERS, superv
 from nanopos_estimator.estimator_settings import ESTIMATOR_PARAMETERS, estimator_settings
 from nanopos_estimator.rls import make_settings as vff_settings
 from nanopos_plant.presets import load_plant
-from nanopos_rig.rig_settings import PACING_MODES, RIG_PARAMETERS, RigSettings, rig_settings
+from nanopos_rig.rig_settings import (
+    AXIS_PARAMETERS,
+    PACING_MODES,
+    RIG_PARAMETERS,
+    STAGE_PARAMETERS,
+    RigSettings,
+    rig_schema,
+    rig_settings,
+    stage_settings,
+)
 
 __all__ = ["NodeLaunch", "Scenario", "load_scenario", "scenario_from_mapping", "GRAPH_TOPICS"]
 
-_TOP_KEYS = {"description", "duration_s", "seed", "pacing", "record", "compose", "axes"}
+_TOP_KEYS = {"description", "duration_s", "seed", "pacing", "record", "compose", "axes",
+             "stages"}
 _RIG_KEYS = {"plant", "sample_rate_hz", "block_size", "daq", "reference", "events",
-             "identification_std_v", "scheme", "tuning", "lockstep_timeout_s"}
+             "identification_std_v", "scheme", "tuning", "lockstep_timeout_s", "hysteresis",
+             "creep"}
+_STAGE_KEYS = {"axes", "couplings", "grating", "preset"}
+_PRESET_KEYS = {"axes", "couplings"}
+_PRESET_RIG_KEYS = {"plant", "daq", "hysteresis", "creep"}
+_HYSTERESIS_KEYS = {"loop_width": "hysteresis_loop_width", "shape": "hysteresis_shape",
+                    "plays": "hysteresis_plays", "feedforward": "hysteresis_feedforward"}
+_CREEP_KEYS = {"per_decade": "creep_per_decade",
+               "first_time_constant_s": "creep_first_time_constant_s",
+               "decades": "creep_decades"}
 _DAQ_KEYS = {"dac_bits", "dac_min_v", "dac_max_v", "adc_bits", "adc_min_v", "adc_max_v",
              "amplifier_gain", "amplifier_limit_v", "sensor_gain_v_per_unit",
              "sensor_noise_std_v", "reconstruction_cutoff_hz", "anti_aliasing_cutoff_hz"}
@@ -134,9 +165,24 @@ class Scenario:
     description: str
     duration_s: float
     record: bool
-    rigs: Mapping[str, RigSettings]   # by namespace
+    rigs: Mapping[str, RigSettings]   # by namespace: each axis as if its rig carried it alone
     nodes: tuple[NodeLaunch, ...]     # rigs last: they start once their peers are up
-    compose: bool = True              # each axis's nodes in one process (a container)
+    compose: bool = True              # each rig's nodes in one process (a container)
+    stages: Mapping[str, tuple[str, ...]] = dataclasses.field(default_factory=dict)
+    # the rigs of several axes: rig namespace -> its axes' namespaces
+    scans: tuple[str, ...] = ()       # the rig namespaces that publish a scan
+
+    def group_of(self, namespace: str) -> str:
+        """The namespace of the rig that carries ``namespace``'s axis (its process group)."""
+        for stage, axes in self.stages.items():
+            if namespace in axes:
+                return stage
+        return namespace
+
+    @property
+    def groups(self) -> list[str]:
+        """One per rig: the namespace of each rig, in the order of the nodes."""
+        return list(dict.fromkeys(self.group_of(n.namespace) for n in self.nodes))
 
     def with_duration(self, duration_s: float) -> "Scenario":
         """The same scenario cut (or stretched) to ``duration_s`` simulated seconds."""
@@ -160,6 +206,8 @@ class Scenario:
         topics = {"/clock": "rosgraph_msgs/msg/Clock"}
         for namespace in self.rigs:
             topics.update({f"{namespace}/{t}": ty for t, ty in GRAPH_TOPICS.items()})
+        for namespace in self.scans:
+            topics[f"{namespace}/scan"] = "nanopos_interfaces/msg/ScanBlock"
         return topics
 
     def with_readers(self, readers) -> "Scenario":
@@ -219,6 +267,13 @@ def _rig_parameters(rig: Mapping, path: str) -> tuple[dict[str, Any], dict[str, 
         params["reference"] = json.dumps(rig["reference"])
     if "events" in rig:
         params["events"] = json.dumps(rig["events"])
+    for section, keys in (("hysteresis", _HYSTERESIS_KEYS), ("creep", _CREEP_KEYS)):
+        spec = rig.get(section, {})
+        _unknown(spec, keys, f"{path}.{section}")
+        for key, parameter in keys.items():
+            where[parameter] = f"{path}.{section}.{key}"
+            if key in spec:
+                params[parameter] = spec[key]
     tuning = rig.get("tuning", {})
     if not isinstance(tuning, Mapping):
         raise ValueError(f"{path}.tuning: must be a mapping of gain names to values, or "
@@ -323,6 +378,9 @@ def scenario_from_mapping(data: Mapping, name: str = "scenario") -> Scenario:
     axes = data.get("axes")
     if not isinstance(axes, Mapping) or not axes:
         raise ValueError("axes: a scenario needs at least one axis, e.g. axes: {x: {rig: {}}}")
+    data, axes = _with_stage_presets(data, axes)
+    stage_of = _stages(data.get("stages", {}), axes)
+    staged: dict[str, list] = {stage: [] for stage in dict.fromkeys(stage_of.values())}
     rigs: dict[str, RigSettings] = {}
     peers_nodes: list[NodeLaunch] = []
     rig_nodes: list[NodeLaunch] = []
@@ -366,10 +424,118 @@ def scenario_from_mapping(data: Mapping, name: str = "scenario") -> Scenario:
                                                    tracker_lambda_min)
                 except ValueError as err:
                     raise ValueError(f"{path}.supervisor: {err}") from None
-        rig_nodes.append(NodeLaunch("nanopos_rig", "rig", "rig", namespace, rig_params,
-                                    RIG_PARAMETERS))
+        if axis in stage_of:
+            staged[stage_of[axis]].append((axis, rig_params, where))
+        else:
+            rig_nodes.append(NodeLaunch("nanopos_rig", "rig", "rig", namespace, rig_params,
+                                        RIG_PARAMETERS))
+    stages, scans = {}, []
+    for stage, members in staged.items():
+        launched = _stage_launch(stage, members, data["stages"][stage])
+        rig_nodes.append(launched)
+        stages[launched.namespace] = tuple(f"/{axis}" for axis, _, _ in members)
+        if launched.parameters["grating"] != "{}":
+            scans.append(launched.namespace)
     return Scenario(name, str(data.get("description", "")), float(duration_s), record, rigs,
-                    tuple(peers_nodes + rig_nodes), compose)
+                    tuple(peers_nodes + rig_nodes), compose, stages, tuple(scans))
+
+
+def _with_stage_presets(data: Mapping, axes: Mapping):
+    """``data`` and its ``axes`` with each stage's ``preset`` (``config/stages``) merged in:
+    the preset's per-axis rig keys and couplings are defaults; what the scenario writes wins.
+    The preset's axes are the stage's in order (its first axis is the stage's first)."""
+    stages = data.get("stages", {})
+    if not isinstance(stages, Mapping) or not any(
+            isinstance(s, Mapping) and "preset" in s for s in stages.values()):
+        return data, axes
+    axes = {name: dict(sections or {}) for name, sections in axes.items()}
+    stages = {name: dict(section) for name, section in stages.items()}
+    for stage, section in stages.items():
+        if "preset" not in section:
+            continue
+        path = f"stages.{stage}.preset"
+        file = config_dir() / "stages" / f"{section['preset']}.yaml"
+        if not isinstance(section["preset"], str) or not file.is_file():
+            known = sorted(p.stem for p in (config_dir() / "stages").glob("*.yaml"))
+            raise ValueError(f"{path}: no stage preset {section['preset']!r} "
+                             f"(known: {', '.join(known)})")
+        preset = yaml.safe_load(file.read_text()) or {}
+        _unknown(preset, _PRESET_KEYS, f"{file.name}")
+        preset_axes = dict(preset.get("axes") or {})
+        members = section.get("axes")
+        if not isinstance(members, list) or len(members) != len(preset_axes):
+            raise ValueError(f"{path}: preset {section['preset']} has {len(preset_axes)} axes "
+                             f"({', '.join(preset_axes)}); stages.{stage}.axes must name as "
+                             f"many, got {members!r}")
+        named = dict(zip(preset_axes, members))
+        for axis, rig in preset_axes.items():
+            _unknown(rig, _PRESET_RIG_KEYS, f"{file.name}.axes.{axis}")
+            if named[axis] in axes:
+                axes[named[axis]]["rig"] = {**rig, **(axes[named[axis]].get("rig") or {})}
+        section.setdefault("couplings", [
+            {**c, "from": named.get(c.get("from"), c.get("from")),
+             "to": named.get(c.get("to"), c.get("to"))} for c in preset.get("couplings", [])])
+        del section["preset"]
+    return {**data, "axes": axes, "stages": stages}, axes
+
+
+def _stages(spec, axes: Mapping) -> dict[str, str]:
+    """Which stage carries each axis that one is named for (axis -> stage)."""
+    if not isinstance(spec, Mapping):
+        raise ValueError(f"stages: must be a mapping of stage names, got {spec!r}")
+    stage_of: dict[str, str] = {}
+    for stage, section in spec.items():
+        path = f"stages.{stage}"
+        if not isinstance(stage, str) or not stage.isidentifier() or stage in axes:
+            raise ValueError(f"{path}: a stage's name must be an identifier and not an axis's "
+                             "(it becomes the rig's namespace)")
+        _unknown(section, _STAGE_KEYS, path)
+        members = section.get("axes")
+        if not isinstance(members, list) or len(members) < 2:
+            raise ValueError(f"{path}.axes: a stage carries two axes or more, got {members!r}")
+        for member in members:
+            if member not in axes:
+                raise ValueError(f"{path}.axes: {member!r} is not an axis of axes "
+                                 f"({', '.join(axes)})")
+            if member in stage_of:
+                raise ValueError(f"{path}.axes: {member!r} is carried by stage "
+                                 f"{stage_of[member]} already")
+            stage_of[member] = stage
+    return stage_of
+
+
+_STAGE_NAMES = {p.name for p in STAGE_PARAMETERS}
+_AXIS_NAMES = {p.name for p in AXIS_PARAMETERS}
+
+
+def _stage_launch(stage: str, members, section: Mapping) -> NodeLaunch:
+    """The rig of a stage: its axes' parameters prefixed, the stage's from its first axis (they
+    must agree: one sample loop has one rate and one block size), its couplings and grating."""
+    path = f"stages.{stage}"
+    first_axis, first, _ = members[0]
+    params: dict[str, Any] = {k: v for k, v in first.items() if k in _STAGE_NAMES}
+    where: dict[str, str] = {}
+    for axis, values, axis_where in members:
+        for key in ("sample_rate_hz", "block_size", "lockstep_timeout_s"):
+            if values.get(key) != first.get(key):
+                raise ValueError(f"{path}: axes {first_axis} and {axis} differ in {key} "
+                                 f"({first.get(key)!r} and {values.get(key)!r}); a stage's axes "
+                                 "share one sample loop")
+        for key, value in values.items():
+            if key in _AXIS_NAMES:
+                params[f"{axis}.{key}"] = value
+        where.update({f"{axis}.{k}": w for k, w in axis_where.items() if k in _AXIS_NAMES})
+        where.update({k: w for k, w in axis_where.items() if k in _STAGE_NAMES})
+    params["axes"] = [axis for axis, _, _ in members]
+    params["couplings"] = json.dumps(section.get("couplings", []))
+    params["grating"] = json.dumps(section.get("grating", {}))
+    where.update(axes=f"{path}.axes", couplings=f"{path}.couplings", grating=f"{path}.grating")
+    try:
+        stage_settings(params)
+    except ParameterError as err:
+        raise _located(err, where, path) from None
+    return NodeLaunch("nanopos_rig", "rig", "rig", f"/{stage}", params,
+                      rig_schema(params["axes"]))
 
 
 def load_scenario(path_or_name: str | pathlib.Path) -> Scenario:

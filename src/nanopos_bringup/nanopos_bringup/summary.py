@@ -174,6 +174,8 @@ def compare_with_truth(axis: AxisSummary, scenario, namespace: str) -> None:
     rig = scenario.rigs[namespace]
     if axis.sensor_v is None or not rig.events or rig.values["scheme"] == "open_loop":
         return
+    if scenario.group_of(namespace) != namespace:
+        return    # an axis of a coupled stage: the one-axis truth-tuned loop is not its twin
     t_s = rig.sample_time_s
     n = axis.sensor_v.size
     window = int(round(TRUTH_WINDOW_S / t_s))
