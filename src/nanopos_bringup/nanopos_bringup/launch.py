@@ -62,8 +62,22 @@ def _params_file(node: NodeLaunch, folder: pathlib.Path) -> pathlib.Path:
         values[key] = value
     fqn = f"{node.namespace.rstrip('/')}/{node.name}"
     path = folder / f"{fqn.strip('/').replace('/', '.')}.yaml"
-    path.write_text(yaml.safe_dump({fqn: {"ros__parameters": values}}, sort_keys=False))
+    path.write_text(yaml.dump({fqn: {"ros__parameters": values}}, Dumper=_ParametersDumper,
+                              sort_keys=False))
     return path
+
+
+class _ParametersDumper(yaml.SafeDumper):
+    """YAML for rcl's parameters-file parser, which reads ``y``, ``n``, ``on``, ``off`` (any
+    case) as booleans where PyYAML writes them bare: such strings are quoted (an axis named
+    ``y`` stays a string)."""
+
+
+_RCL_BOOLEAN_WORDS = {"y", "n", "yes", "no", "on", "off", "true", "false"}
+_ParametersDumper.add_representer(
+    str, lambda dumper, text: dumper.represent_scalar(
+        "tag:yaml.org,2002:str", text,
+        style='"' if text.lower() in _RCL_BOOLEAN_WORDS else None))
 
 
 def node_command(node: NodeLaunch, params_dir: pathlib.Path) -> list[str]:

@@ -577,13 +577,19 @@ SCAN_TYPE = "nanopos_interfaces/msg/ScanBlock"
 
 
 def _scan(namespace: str, messages: list) -> ScanRecording:
-    """The scan blocks of a stage, joined in sample order."""
+    """The scan blocks of a stage at their samples from the first one; a sample no recorded
+    block holds is NaN."""
     messages = sorted(messages, key=lambda m: m.first_sample)
     axes = tuple(f"/{a}" for a in messages[0].axes)
-    height = np.concatenate([np.asarray(m.height, float) for m in messages])
-    position = np.concatenate([np.asarray(m.position, float).reshape(len(axes), -1)
-                               for m in messages], axis=1)
-    return ScanRecording(namespace, axes, int(messages[0].first_sample), height, position)
+    first = int(messages[0].first_sample)
+    end = max(int(m.first_sample) + len(m.height) for m in messages)
+    height = np.full(end - first, np.nan)
+    position = np.full((len(axes), end - first), np.nan)
+    for m in messages:
+        at = slice(int(m.first_sample) - first, int(m.first_sample) - first + len(m.height))
+        height[at] = np.asarray(m.height, float)
+        position[:, at] = np.asarray(m.position, float).reshape(len(axes), -1)
+    return ScanRecording(namespace, axes, first, height, position)
 
 
 def _handler(channel: RecordedChannel, builders: dict, fast: bool) -> tuple:

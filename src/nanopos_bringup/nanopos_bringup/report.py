@@ -7,8 +7,10 @@ metrics are ``report_metrics``, the figures ``report_figures`` (drawn by ``plots
 ``report_markdown``; the run's node parameters and the scenario they match are
 ``run_parameters``. It writes into ``out_dir`` (default ``RUN/report``) ``report.md`` and, per
 axis, ``<axis>_traces.png``, ``<axis>_estimates.png``, ``<axis>_gains.png``,
-``<axis>_tracking.png`` and ``<axis>_frf.png`` (``_frf_2.png``... for further chirps), each only
-when the recording holds what it shows. What it states and how: docs/report.md.
+``<axis>_tracking.png`` and ``<axis>_frf.png`` (``_frf_2.png``... for further chirps), and per
+stage that scanned a grating ``<stage>_raster.png`` (``report_raster``; with several,
+``raster_comparison.png``), each only when the recording holds what it shows. What it states
+and how: docs/report.md.
 """
 from __future__ import annotations
 
@@ -22,6 +24,7 @@ from .recording import read_recording
 from .report_figures import axis_figures
 from .report_markdown import report_markdown
 from .report_metrics import axis_metrics, truth_changes
+from .report_raster import raster_figures_of, stage_scans
 from .run_parameters import read_run_parameters
 
 __all__ = ["Report", "make_report", "run_report"]
@@ -97,8 +100,10 @@ def make_report(recording, out_dir=None, *,
         say(f"report: {namespace}: metrics")
         axes[namespace] = axis_metrics(axis, truth[namespace])
         figures.update(axis_figures(axes[namespace], axis, params, out, say))
+    scans = stage_scans(recorded, params)
+    figures.update(raster_figures_of(scans, out, say))
     markdown = out / "report.md"
-    markdown.write_text(report_markdown(run_dir, recorded, axes, figures, texts, params))
+    markdown.write_text(report_markdown(run_dir, recorded, axes, figures, texts, params, scans))
     say(f"report: wrote {markdown}")
     return Report(markdown, figures, axes, recorded.complete, recorded.problem,
                   recorded.messages, recorded.last_time_s)

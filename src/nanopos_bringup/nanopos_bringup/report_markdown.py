@@ -224,8 +224,27 @@ def _md_params(texts: dict, run_dir: pathlib.Path) -> list[str]:
     return lines
 
 
+def _md_raster(scans, figures: dict) -> list[str]:
+    """The raster scans: each stage's image error and position errors, and its figures."""
+    if not scans:
+        return []
+    lines = ["## Raster scans", "",
+             "The image the instrument reconstructs at the commanded positions against the true "
+             "grating (trace lines of the fast axis; docs/raster.md).", "",
+             "| stage | image RMS error (grating heights) | x RMS error | y RMS error | pixels |",
+             "| --- | --- | --- | --- | --- |"]
+    for item in scans:
+        lines.append(f"| {item.namespace} | {item.image_rms_error:.3f} | {item.x_rms_error:.4g} | "
+                     f"{item.y_rms_error:.4g} | {item.scan.pixels[0]} x {item.scan.pixels[1]} |")
+    lines.append("")
+    for name in [f"{s.namespace.strip('/')}_raster" for s in scans] + ["raster_comparison"]:
+        if name in figures:
+            lines += [f"![{name}]({figures[name].name})", ""]
+    return lines
+
+
 def report_markdown(run_dir: pathlib.Path, recording: Recording, axes: dict, figures: dict,
-                    texts: dict, params: dict) -> str:
+                    texts: dict, params: dict, scans: list = ()) -> str:
     """``report.md`` of a run: ``axes`` the ``AxisMetrics`` by namespace, ``figures`` the PNG
     paths by name, ``texts`` and ``params`` the run's parameters files and node parameters
     (``run_parameters.read_run_parameters``)."""
@@ -234,5 +253,6 @@ def report_markdown(run_dir: pathlib.Path, recording: Recording, axes: dict, fig
     lines += _md_scenario(run_dir, params, axes)
     for metrics in axes.values():
         lines += _md_axis(metrics, params, figures)
+    lines += _md_raster(scans, figures)
     lines += _md_params(texts, run_dir)
     return "\n".join(lines)

@@ -58,7 +58,7 @@ from nanopos_common.paths import config_dir
 from nanopos_controller.controller_settings import CONTROLLER_PARAMETERS, controller_settings
 from nanopos_controller.laws import get_law
 from nanopos_controller.poedm import check_identification_threshold
-from nanopos_controller.retune import RigContext, tuning_rule
+from nanopos_controller.retune import RigContext, check_tuning, tuning_rule
 from nanopos_controller.supervisor_settings import SUPERVISOR_PARAMETERS, supervisor_settings
 from nanopos_estimator.estimator_settings import ESTIMATOR_PARAMETERS, estimator_settings
 from nanopos_estimator.rls import make_settings as vff_settings
@@ -321,12 +321,19 @@ def _tuning_for_preset(spec: Mapping, rig: RigSettings, path: str) -> dict:
     """The scheme's tuning rule applied to mode 1 of a preset (a controller pre-tuned for the
     nominal stage, seed 000 Sec. IV-B), for a rig whose parameters are valid."""
     scheme = rig.values["scheme"]
+    context = RigContext.from_rig(rig.values)
     try:
         rule = tuning_rule(scheme)
         mode = load_plant(spec["tune_for"]).modes[0]
-        values = rule(mode.omega_n_rad_s, mode.zeta, mode.sigma, RigContext.from_rig(rig.values))
+        values = rule(mode.omega_n_rad_s, mode.zeta, mode.sigma, context)
+        # the controller's check of every tuning it sends, on the preset's mode 1
+        verdict = check_tuning(scheme, values, mode.omega_n_rad_s, mode.zeta, mode.sigma,
+                               context)
     except ValueError as err:
         raise ValueError(f"{path}.tune_for: {err}") from None
+    if not verdict.stable:
+        raise ValueError(f"{path}.tune_for: the {scheme} tuning for {spec['tune_for']} is "
+                         f"refused: {verdict.reason}")
     return dict(zip(get_law(scheme).param_names, (float(v) for v in values)))
 
 

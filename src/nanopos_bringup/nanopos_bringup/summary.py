@@ -25,7 +25,7 @@ __all__ = ["AxisSummary", "RunSummary", "summarize", "axis_summaries", "compare_
            "TRUTH_WINDOW_S"]
 
 TRUTH_WINDOW_S = 1.0     # longest window compared with the truth-tuned loop, simulated s
-_COUNTED_ONLY = ("clock", "scalars")   # leaves of topics the summary counts without decoding
+_COUNTED_ONLY = ("clock", "scalars", "scan")   # leaves the summary counts only (no axis)
 # what each node reports it published (diagnostics key), checked against its recorded topic
 _PUBLISHED = {"rig": ("blocks_published", "sensor", "blocks"),
               "estimator": ("estimates_published", "estimate", "estimates"),
@@ -216,6 +216,10 @@ def summarize(run_dir: pathlib.Path, bag_dir: pathlib.Path | None, scenario, wal
             expected = rig.total_blocks
             if expected and axis.blocks != expected and not interrupted:
                 problems.append(f"{namespace}: recorded {axis.blocks} of {expected} blocks")
+            for stage in [s for s in scenario.scans if namespace == scenario.stages[s][0]]:
+                got = counts.get(f"{stage}/scan", 0)
+                if expected and got != expected and not interrupted:
+                    problems.append(f"{stage}: recorded {got} of {expected} scan blocks")
             for node, published in axis.published.items():
                 _, leaf, what = _PUBLISHED[node]
                 got = counts.get(f"{namespace.rstrip('/')}/{leaf}", 0)

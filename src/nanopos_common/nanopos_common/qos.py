@@ -24,7 +24,8 @@ DEFAULT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
 # The profile of each topic of the graph, by its name relative to the axis namespace.
 # /clock and scalars go out once per block: keep-all like the blocks.
 TOPIC_QOS = {"sensor": BLOCKS, "scalars": BLOCKS, "truth": LATCHED, "estimate": EVENTS,
-             "tuning": LATCHED, "mode": LATCHED, "diagnostics": DEFAULT, "clock": BLOCKS}
+             "tuning": LATCHED, "mode": LATCHED, "diagnostics": DEFAULT, "clock": BLOCKS,
+             "scan": BLOCKS}
 
 
 def qos_for_topic(topic: str) -> QoSProfile:

@@ -24,12 +24,12 @@ import math
 from .laws import LAWS, get_law
 from .pi2_law import PI2_K_II_RATIO, PI2_K_P_RATIO, PI2_SENSOR_CUTOFF_HZ, pi2_loop_for
 from .rig_context import RigContext
-from .stability import check_closed_loop
+from .stability import StabilityVerdict, check_closed_loop
 
 # pi2_loop_for and the PI2_* ratios are the pi2 rule's (pi2_law.py), kept importable from here
 
-__all__ = ["RigContext", "EstimateBounds", "Decision", "tuning_rule", "decide", "RULES",
-           "FIXED_SCHEMES", "Retuner", "pi2_loop_for", "PI2_K_P_RATIO", "PI2_K_II_RATIO",
+__all__ = ["RigContext", "EstimateBounds", "Decision", "tuning_rule", "check_tuning", "decide",
+           "RULES", "FIXED_SCHEMES", "Retuner", "pi2_loop_for", "PI2_K_P_RATIO", "PI2_K_II_RATIO",
            "PI2_SENSOR_CUTOFF_HZ"]
 
 
@@ -88,6 +88,30 @@ class Decision:
     modulus_margin: float = math.nan
 
 
+def check_tuning(scheme: str, params, omega_n_rad_s: float, zeta: float, sigma: float,
+                 rig: RigContext) -> StabilityVerdict:
+    """The stability check of a tuning on the rig: at the estimate and, with
+    ``rig.sigma_tolerance``, with ``sigma`` scaled by ``1 - t`` and ``1 + t``; the first
+    unstable verdict, else the one of the smallest margin."""
+    scales = (1.0,) if rig.sigma_tolerance == 0 else (1.0, 1.0 - rig.sigma_tolerance,
+                                                       1.0 + rig.sigma_tolerance)
+    worst = None
+    for scale in scales:
+        verdict = check_closed_loop(scheme, params, omega_n_rad_s, zeta, sigma * scale,
+                                    sample_time_s=rig.sample_time_s,
+                                    reconstruction_cutoff_hz=rig.reconstruction_cutoff_hz,
+                                    anti_aliasing_cutoff_hz=rig.anti_aliasing_cutoff_hz,
+                                    min_modulus_margin=rig.min_modulus_margin)
+        if scale != 1.0:
+            verdict = dataclasses.replace(
+                verdict, reason=f"with sigma x {scale:g} (sigma_tolerance): {verdict.reason}")
+        if not verdict.stable:
+            return verdict
+        if worst is None or verdict.modulus_margin < worst.modulus_margin:
+            worst = verdict
+    return worst
+
+
 def decide(scheme: str, omega_n_rad_s: float, zeta: float, sigma: float, *,
            rig: RigContext = RigContext(), bounds: EstimateBounds = EstimateBounds()) -> Decision:
     """The tuning for ``scheme`` from an estimate, accepted or refused with a reason."""
@@ -102,11 +126,7 @@ def decide(scheme: str, omega_n_rad_s: float, zeta: float, sigma: float, *,
     except ValueError as err:
         return Decision(False, f"no tuning: {err}")
     names = get_law(scheme).param_names
-    verdict = check_closed_loop(scheme, params, omega_n_rad_s, zeta, sigma,
-                                sample_time_s=rig.sample_time_s,
-                                reconstruction_cutoff_hz=rig.reconstruction_cutoff_hz,
-                                anti_aliasing_cutoff_hz=rig.anti_aliasing_cutoff_hz,
-                                min_modulus_margin=rig.min_modulus_margin)
+    verdict = check_tuning(scheme, params, omega_n_rad_s, zeta, sigma, rig)
     values = tuple(float(v) for v in params)
     if not verdict.stable:
         return Decision(False, verdict.reason, names, values, verdict.modulus_margin)

@@ -21,6 +21,10 @@ class RigContext:
 
     Cut-offs of 0 mean no filter. ``beta_k_v`` is ``β_K`` of seed 003, eq. (5), for the
     ``pi2`` rule (2 V, the value of ``scripts/reproduce_seed003_windup.py``).
+    ``sigma_tolerance``: the relative error of an estimate's ``sigma`` the stability check
+    allows for, checking the loop with ``sigma`` scaled by ``1 - t``, 1 and ``1 + t`` (a piezo
+    stage's hysteresis lowers the small-signal gain a linear estimator sees:
+    docs/stage_nonlinear.md).
     """
 
     sample_time_s: float = 1.0 / DEFAULT_SAMPLE_RATE_HZ
@@ -30,12 +34,14 @@ class RigContext:
     anti_aliasing_cutoff_hz: float = 0.0
     min_modulus_margin: float = DEFAULT_MIN_MODULUS_MARGIN
     beta_k_v: float = 2.0
+    sigma_tolerance: float = 0.0
 
     @classmethod
     def from_rig(cls, values: Mapping[str, Any]) -> "RigContext":
         """The context of a rig from parameters named as the rig's (``sample_rate_hz``,
         ``dac_min_v``, ``dac_max_v``, ``reconstruction_cutoff_hz``, ``anti_aliasing_cutoff_hz``)
-        and, when present, the controller's ``min_modulus_margin`` and ``beta_k_v``; a missing
+        and, when present, the controller's ``min_modulus_margin``, ``beta_k_v`` and
+        ``sigma_tolerance``; a missing
         key takes the default above. The one place these are derived from parameters."""
         default = cls()
         return cls(**{field.name: float(values.get(field.name, getattr(default, field.name)))

@@ -1,0 +1,112 @@
+"""The raster scans of a recording as the lab looks at them: for each stage that scanned a
+grating (``/<stage>/scan``), the image the instrument reconstructs at the commanded positions
+against the true grating, the position-error map and a line profile (``raster_figures``), and
+the image's RMS error in grating heights; several scanning stages also side by side.
+
+The commanded positions are the stage's first two axes' references (the fast axis x, the slow
+axis y) over their sensor gains, so in the stage's displacement units as the grating is; the
+image keeps the fast axis's trace lines and spans the references' range, one row per level of
+the slow axis's staircase (docs/raster.md).
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import pathlib
+
+import numpy as np
+
+from nanopos_plant.topography import Grating
+
+from .plots import save_figure
+from .raster_figures import (
+    RasterRun,
+    RasterScan,
+    plot_raster_comparison,
+    plot_raster_run,
+    raster_metrics,
+    trace_mask,
+)
+from .recording import Recording
+
+__all__ = ["StageScan", "stage_scans", "raster_figures_of"]
+
+PIXELS_PER_LINE = 64
+
+
+@dataclasses.dataclass(frozen=True)
+class StageScan:
+    """One stage's scan, ready to image: its geometry, its samples and its metrics."""
+
+    namespace: str
+    scan: RasterScan
+    run: RasterRun
+    image_rms_error: float
+    x_rms_error: float
+    y_rms_error: float
+
+
+def _rig_parameters(params: dict, namespace: str) -> dict:
+    return params.get(f"{namespace}/rig", {})
+
+
+def _grid(y_commanded: np.ndarray, x_commanded: np.ndarray) -> tuple[tuple, tuple[int, int]]:
+    levels = np.unique(np.round(y_commanded, 12))
+    step = float(np.min(np.diff(levels))) if levels.size > 1 else 1.0
+    extent = (float(x_commanded.min()), float(x_commanded.max()),
+              float(levels[0] - step / 2), float(levels[-1] + step / 2))
+    return extent, (PIXELS_PER_LINE, int(levels.size))
+
+
+def stage_scans(recording: Recording, params: dict) -> list[StageScan]:
+    """Every stage of the recording that scanned a grating, in the order of the recording."""
+    out = []
+    for namespace, scanned in recording.scans.items():
+        rig = _rig_parameters(params, namespace)
+        spec = rig.get("grating")
+        if not spec or len(scanned.axes) < 2:
+            continue
+        grating = Grating(**(json.loads(spec) if isinstance(spec, str) else spec))
+        x_axis, y_axis = (recording.axes.get(a) for a in scanned.axes[:2])
+        if x_axis is None or y_axis is None or not x_axis.blocks or not y_axis.blocks:
+            continue
+        n = min(scanned.height.size, x_axis.reference.size, y_axis.reference.size)
+        gains = [float(rig.get(f"{a.strip('/')}.sensor_gain_v_per_unit", 1.0))
+                 for a in scanned.axes[:2]]
+        x_cmd = x_axis.reference[:n] / gains[0]
+        y_cmd = y_axis.reference[:n] / gains[1]
+        extent, pixels = _grid(y_cmd, x_cmd)
+        scan = RasterScan(grating, extent, pixels, length_unit="stage unit")
+        recorded = np.isfinite(scanned.height[:n])     # a block the recording lost is left out
+        run = RasterRun(namespace.strip("/"), x_cmd, y_cmd, scanned.position[0, :n],
+                        scanned.position[1, :n], np.nan_to_num(scanned.height[:n]),
+                        trace_mask(x_cmd) & recorded)
+        metrics = raster_metrics(run, scan)
+        out.append(StageScan(namespace, scan, run, metrics.image_rms_error,
+                             metrics.x_rms_error, metrics.y_rms_error))
+    return out
+
+
+def raster_figures_of(scans: list[StageScan], out: pathlib.Path, say) -> dict:
+    """Each stage's figure, ``<stage>_raster.png``, and with several stages scanning the same
+    grating over the same extent their comparison, ``raster_comparison.png``; the paths by
+    name."""
+    figures = {}
+    for item in scans:
+        name = f"{item.namespace.strip('/')}_raster"
+        path = out / f"{name}.png"
+        save_figure(plot_raster_run(item.run, item.scan, title=f"{item.namespace}: raster scan"),
+                    path)
+        figures[name] = path
+        say(f"report: wrote {path}")
+    groups: dict = {}
+    for item in scans:
+        groups.setdefault((item.scan.grating, item.scan.extent), []).append(item)
+    same = max(groups.values(), key=len, default=[])
+    if len(same) > 1:
+        path = out / "raster_comparison.png"
+        save_figure(plot_raster_comparison([s.run for s in same], same[0].scan,
+                                           "the same grating, stage by stage"), path)
+        figures["raster_comparison"] = path
+        say(f"report: wrote {path}")
+    return figures

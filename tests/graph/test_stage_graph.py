@@ -1,0 +1,60 @@
+"""A rig carrying a stage of two coupled axes, launched as users launch it: each axis publishes
+under its own namespace with its own peers, the stage's scan is recorded whole, the rig's
+parameters are named per axis, and the report images the scan."""
+import pathlib
+
+import numpy as np
+import pytest
+
+from nanopos_bringup.launch import launch
+from nanopos_bringup.recording import read_recording
+from nanopos_bringup.report import make_report
+from nanopos_bringup.scenario import load_scenario
+
+pytestmark = [pytest.mark.graph, pytest.mark.timeout(300)]
+
+
+@pytest.fixture(scope="module")
+def stage_run(tmp_path_factory):
+    import os
+
+    run_dir = tmp_path_factory.mktemp("stage") / "raster_payload"
+    summary = launch(load_scenario("raster_payload"), duration_s=0.5, run_dir=run_dir,
+                     domain_id=60 + os.getpid() % 10, out=None)
+    return summary, run_dir
+
+
+def test_each_axis_publishes_under_its_namespace_and_is_recorded_whole(stage_run):
+    summary, _ = stage_run
+    assert summary.ok, summary.format()
+    assert set(summary.axes) == {"/x", "/y"}
+    for namespace in ("/x", "/y"):
+        assert summary.axes[namespace].blocks == 500 and summary.axes[namespace].continuous
+    assert summary.messages["/xy/scan"] == 500
+    assert summary.messages["/x/estimate"] == 500       # x's estimator answered every block
+    assert "/y/estimate" not in summary.messages        # y has no estimator
+
+
+def test_the_scan_is_the_grating_at_the_true_position(stage_run):
+    summary, _ = stage_run
+    recording = read_recording(summary.bag_dir)
+    scan = recording.scans["/xy"]
+    assert scan.axes == ("/x", "/y") and scan.height.size == 500 * 30
+    assert set(np.unique(scan.height)) == {0.0, 1.0}
+    x = recording.axes["/x"]
+    # the sensor sees the true position (gain 1) plus its 1e-4 V noise and 16-bit steps
+    assert np.sqrt(np.mean((x.sensor_v - scan.position[0]) ** 2)) < 1e-3
+
+
+def test_the_rig_names_its_parameters_per_axis(stage_run):
+    _, run_dir = stage_run
+    text = (pathlib.Path(run_dir) / "params" / "xy.rig.yaml").read_text()
+    assert "x.scheme: irc" in text and "y.plant_preset: seed000_y" in text
+    assert '- "y"' in text      # an axis named y stays a string for rcl's parser
+
+
+def test_the_report_images_the_scan(stage_run, tmp_path):
+    summary, _ = stage_run
+    report = make_report(summary.bag_dir.parent, tmp_path)
+    assert "xy_raster" in report.figures and report.figures["xy_raster"].stat().st_size > 10000
+    assert "## Raster scans" in report.markdown_path.read_text()
