@@ -13,10 +13,11 @@ blocks); the baseline is its ``paper`` POEDM (Table 3's ``t_c0``/``t_o0``, ``r2`
   supervisor's ``lambda_min`` tied to the tracker's, ``poedm.check_identification_threshold``);
 * the observer's thresholds (``error_growth_limit`` 2 and 5; the L_c memory of 200 ms that the
   default weight 0.05 gives with 10 ms blocks);
-* the restart: the rig resumes the set-aside law unchanged (``SampleLoop``: its integral and
-  notch history are ``t_o`` old). Row ``bumpless resume`` patches ``SampleLoop._apply_pending``
-  in this process only so that the notch law resumes with its history and integral at the
-  current reference, ``u`` continuing ``r1`` (a proposed rig change, not in the rig);
+* the restart: the rig resumes the notch law bumplessly, with its history and integral at the
+  current reference (the law's ``resume``, ``notch.resume``: ``u`` continues ``r1``). Rows
+  ``set-aside resume`` patch the rig in this process only so that the law resumes as it was
+  set aside when identification began, its integral and notch history ``t_o`` old (the rig
+  before the bumpless switch back);
 * the PPF's tuning: our PPF (``ppf.SEED001_DESIGN``, the search's optimum) against the same
   PPF with the slow PI of our fixed notch (k_p 0, k_i 20): the paper's PPF e_m is within 5-10 %
   of its NF's at every frequency, i.e. its PPF is about as slow as its NF.
@@ -41,6 +42,8 @@ import bootstrap  # noqa: E402,F401  (puts src/ packages on sys.path)
 import numpy as np  # noqa: E402
 import reproduce_seed001_table2 as t2  # noqa: E402
 
+from nanopos_controller.contract import resume_as_set_aside  # noqa: E402
+from nanopos_controller.laws import get_law  # noqa: E402
 from nanopos_controller.poedm import VFF_LAMBDA_MIN  # noqa: E402
 from nanopos_rig import sample_loop  # noqa: E402
 
@@ -56,39 +59,32 @@ CANDIDATES = {
     "L_c0 2": dataclasses.replace(BASE, error_growth_limit=2.0),
     "L_c0 5": dataclasses.replace(BASE, error_growth_limit=5.0),
     "L_c memory 200 ms": dataclasses.replace(BASE, observer_memory_s=0.195),
-    "bumpless resume (proposed)": BASE,
-    "r2 0.1 V + bumpless resume": dataclasses.replace(BASE, identification_std_v=0.1),
+    "set-aside resume (before)": BASE,
+    "r2 0.1 V, set-aside resume": dataclasses.replace(BASE, identification_std_v=0.1),
 }
-BUMPLESS = {"bumpless resume (proposed)", "r2 0.1 V + bumpless resume"}
+SET_ASIDE = {"set-aside resume (before)", "r2 0.1 V, set-aside resume"}
 SLOW_PPF = dict(k_p=0.0, k_i=20.0)     # our NF's PI
 
 
-def _bumpless_resume(original):
-    """``SampleLoop._apply_pending`` that resumes the ``notch``/``anf`` law with its integral
-    and filter history at the current reference (``u`` continues ``r1``; the error history
-    is zeroed), instead of as it was set aside."""
-    def apply(loop):
-        resuming = (loop._pending_mode is not None and loop._pending_mode[0] == 0
-                    and loop._set_aside is not None)
-        original(loop)
-        if resuming and loop.scheme in ("notch", "anf"):
-            now_s = np.array([loop.sample_index * loop.sample_time_s])
-            u0 = float(loop.reference.evaluate(now_s)[0])
-            k_i = loop._params[1]
-            state = np.array([u0 / k_i if k_i else 0.0, 0.0, u0, u0, u0, u0])
-            loop._state[:] = state
-    return apply
+_AS_SET_ASIDE = {name: dataclasses.replace(get_law(name), resume=resume_as_set_aside)
+                 for name in ("notch", "anf")}
+
+
+def _resuming_as_set_aside(name: str):
+    """The rig's law lookup with the notch laws resuming as set aside (``contract``'s
+    default) instead of bumplessly (one record per law: the rig hands a tuning over bumplessly
+    only to the law it runs)."""
+    return _AS_SET_ASIDE.get(name) or get_law(name)
 
 
 def _run(label, frequency_hz, seed):
     variant = CANDIDATES[label]
-    if label in BUMPLESS:
-        original = sample_loop.SampleLoop._apply_pending
-        sample_loop.SampleLoop._apply_pending = _bumpless_resume(original)
+    if label in SET_ASIDE:
+        sample_loop.get_law = _resuming_as_set_aside
         try:
             return t2.run_table2("anf", frequency_hz, seed, variant)
         finally:
-            sample_loop.SampleLoop._apply_pending = original
+            sample_loop.get_law = get_law
     return t2.run_table2("anf", frequency_hz, seed, variant)
 
 

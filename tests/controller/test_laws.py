@@ -373,3 +373,23 @@ def test_an_unknown_law_id_gives_nan_and_an_unknown_name_an_error():
     with pytest.raises(ValueError, match="scheme must be one of"):
         laws.get_law("lqg")
 
+
+
+@pytest.mark.parametrize("scheme", laws.LAWS)
+def test_resume_after_identification(scheme):
+    """A law that resumes bumplessly continues the drive it is given with no error (the notch
+    laws, POEDM's); every other resumes as it was set aside. Neither modifies the state."""
+    law = laws.get_law(scheme)
+    case = SWAP_CASES[scheme]() if law.state_size else None
+    params = case.old if case is not None else law.default_params()
+    state = np.zeros(law.state_size)
+    for r, y in (case.warm_up if case is not None else ()):
+        law.step(params, state, r, y)
+    before = state.copy()
+    resumed = law.resume(params, state, 0.37)
+    assert np.array_equal(state, before) and resumed.shape == (law.state_size,)
+    if scheme in ("notch", "anf"):
+        outputs = [law.step(params, resumed, 0.37, 0.37) for _ in range(3)]
+        assert outputs == pytest.approx([0.37] * 3, abs=1e-9)
+    else:
+        assert np.array_equal(resumed, before)

@@ -3,7 +3,10 @@ in ``tests/data/recordings/``, message for message (sample arrays, estimates, tu
 truth).
 
 The kept recordings were made with the scenarios' fixed seeds before the house redesign
-(issue 16) and are reduced to their content by ``fingerprint``: for each topic, every field of
+(issue 16), which left them unchanged; ``poedm`` was re-recorded after it for the POEDM's
+bumpless switch back to closed loop (issue 15: the notch law resumes at the reference instead
+of with its set-aside history, so its samples after the switch back differ). They are reduced
+to their content by ``fingerprint``: for each topic, every field of
 every message in order. Wall-clock topics (``diagnostics``, ``rosout``, parameter events) are
 left out. Numbers are compared to 1e-12 relative, so that a machine whose LAPACK rounds the
 last bit of the chain's matrix exponential differently still passes; counts, texts, flags

@@ -178,3 +178,23 @@ def test_warm_up_compiles_every_signature_the_blocks_use():
     for size in (30, 300, 1, sample_loop._LOOKAHEAD_SAMPLES + 7):
         loop.run_block(size)
     assert len(sample_loop._run_segment.signatures) == compiled
+
+
+def test_the_notch_law_resumes_bumplessly_after_identification():
+    """POEDM's switch back (seed 001, Algorithm 1): the PI + notch law comes back at the
+    reference it left open loop at, not with the history it had when identification began."""
+    from nanopos_controller.retune import RigContext, tuning_rule
+    from nanopos_plant.reference import Triangle
+
+    plant = load_plant("seed001_stage")
+    mode = plant.modes[0]
+    tuning = tuning_rule("anf")(mode.omega_n_rad_s, mode.zeta, mode.sigma,
+                                RigContext(sample_time_s=1e-4, dac_min_v=-20.0, dac_max_v=20.0))
+    loop = SampleLoop(plant, IDEAL, 1e-4, Triangle(1.0, 1.0), seed=2, scheme="anf",
+                      tuning=tuning)
+    loop.run_block(2000)
+    loop.request_mode(OPEN_LOOP_IDENTIFICATION, identification_std_v=0.0)
+    ident = loop.run_block(3000)      # 0.3 s open loop: the reference moves 1.2 V meanwhile
+    loop.request_mode(CLOSED_LOOP)
+    back = loop.run_block(10)
+    assert abs(back.actuator_v[0] - ident.actuator_v[-1]) < 0.01

@@ -18,7 +18,7 @@ import numpy as np
 if TYPE_CHECKING:
     from .rig_context import RigContext
 
-__all__ = ["ControlLaw", "LinearModel", "TuningRule", "keep_state"]
+__all__ = ["ControlLaw", "LinearModel", "TuningRule", "keep_state", "resume_as_set_aside"]
 
 LinearModel = Callable[[np.ndarray, float],
                        tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
@@ -34,6 +34,11 @@ eq. 1, on the rig ``rig`` (``rig_context.RigContext``); ``ValueError`` when ther
 def keep_state(old_params: np.ndarray, new_params: np.ndarray,
                state: np.ndarray) -> np.ndarray:
     """The hand-over of a law whose state needs no adjusting at a swap: the state as it is."""
+    return state
+
+
+def resume_as_set_aside(params: np.ndarray, state: np.ndarray, drive_v: float) -> np.ndarray:
+    """The resumption of a law with no bumpless one: its state as it was set aside."""
     return state
 
 
@@ -66,6 +71,13 @@ class ControlLaw:
     fixed_reason
         Non-empty for a law whose rule gives an initial tuning only: why ``retune.decide``
         refuses to retune it.
+    resume
+        ``(params, state, drive_v) -> state``: the state the law starts from when the loop
+        closes again after open-loop identification (seed 001, POEDM), the drive having been
+        ``drive_v`` (the reference, without the identification noise) and ``state`` the one
+        set aside when identification began; it must not modify ``state``. A law that
+        resumes bumplessly starts at that drive with no error history; the default resumes
+        as set aside.
     """
 
     name: str
@@ -79,6 +91,7 @@ class ControlLaw:
     tuning_rule: TuningRule | None = None
     bumpless: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] = keep_state
     fixed_reason: str = ""
+    resume: Callable[[np.ndarray, np.ndarray, float], np.ndarray] = resume_as_set_aside
 
     def __post_init__(self):
         if len(self.param_units) != len(self.param_names):

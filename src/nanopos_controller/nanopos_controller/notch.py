@@ -246,6 +246,23 @@ def bumpless(old_params: np.ndarray, new_params: np.ndarray, state: np.ndarray) 
     return new_state
 
 
+def resume(params: np.ndarray, state: np.ndarray, drive_v: float) -> np.ndarray:
+    """State from which the law continues the drive ``drive_v`` with no error: the PI's
+    integral at ``drive_v / k_i``, its error history zero, the PI output's and the notch's
+    histories at ``drive_v`` (the notch passes a constant unchanged). The POEDM switch back to
+    closed loop (seed 001, Algorithm 1) is then bumpless: the set-aside history is ``t_o``
+    old and resuming it kicks the stage by the reference's travel meanwhile (docs/poedm.md).
+    ``state`` is not modified."""
+    k_i = params[1]
+    new_state = np.zeros(STATE_SIZE)
+    new_state[_INT] = drive_v / k_i if k_i != 0.0 else 0.0
+    new_state[_V1] = new_state[_V2] = new_state[_W1] = new_state[_W2] = drive_v
+    if k_i == 0.0:
+        new_state[_V1] = new_state[_V2] = state[_V1]
+        new_state[_W1] = new_state[_W2] = state[_W1]
+    return new_state
+
+
 def linear_model(params: np.ndarray, sample_time_s: float):
     """The kernel's per-sample arithmetic, unsaturated, as a discrete state space.
 
@@ -301,7 +318,8 @@ def _law(name: str, law_id: int, rule, fixed_reason: str = "") -> ControlLaw:
     return ControlLaw(name=name, law_id=law_id, param_names=PARAM_NAMES,
                       param_units=PARAM_UNITS, state_size=STATE_SIZE,
                       default_params=default_params, step=step, linear_model=linear_model,
-                      tuning_rule=rule, bumpless=bumpless, fixed_reason=fixed_reason)
+                      tuning_rule=rule, bumpless=bumpless, fixed_reason=fixed_reason,
+                      resume=resume)
 
 
 NOTCH_LAW = _law("notch", 2, notch_rule,

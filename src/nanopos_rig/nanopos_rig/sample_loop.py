@@ -16,10 +16,11 @@ with ``n`` the sensor noise and ``r2`` the Gaussian identification noise (zero u
 for). Tunings, law changes, mode changes and identification-noise levels are requested between
 blocks and take effect at the next block boundary; payload events take effect at their own
 sample. In open-loop identification (seed 001, POEDM) an axis runs ``u = r + r2``; its
-closed-loop law, its tuning and its state are set aside meanwhile and resume unchanged on the
-switch back (a tuning that arrives meanwhile is applied to the set-aside law). With a grating
-(``nanopos_plant.topography``) the loop also samples its height at the stage's true position,
-as the probe of an SPM does.
+closed-loop law, its tuning and its state are set aside meanwhile (a tuning that arrives
+meanwhile is applied to the set-aside law) and resume on the switch back as the law's
+``resume`` says: the notch laws bumplessly, at the reference, the others as set aside. With a
+grating (``nanopos_plant.topography``) the loop also samples its height at the stage's true
+position, as the probe of an SPM does.
 """
 from __future__ import annotations
 
@@ -305,8 +306,9 @@ class _Axis:
             raise ValueError(f"identification_std_v must be >= 0, got {identification_std_v!r}")
         self.pending_mode = (mode, float(identification_std_v))
 
-    def apply_pending(self) -> bool:
-        """Swap in what was requested; True when the law, its tuning or its state changed."""
+    def apply_pending(self, reference_v: float) -> bool:
+        """Swap in what was requested; True when the law, its tuning or its state changed.
+        ``reference_v``: the reference at the next sample, the drive a law resumes at."""
         changed = False
         if self.pending_mode is not None:
             mode, std_v = self.pending_mode
@@ -317,7 +319,8 @@ class _Axis:
                 self.params, self.state = self.law.default_params(), np.zeros(0)
                 changed = True
             elif mode == CLOSED_LOOP and self.set_aside is not None:
-                self.law, self.params, self.state = self.set_aside
+                self.law, self.params, set_aside_state = self.set_aside
+                self.state = self.law.resume(self.params, set_aside_state, reference_v)
                 self.set_aside = None
                 changed = True
             self.mode = mode
@@ -450,7 +453,9 @@ class StageLoop:
         if not any(a.pending_law is not None or a.pending_mode is not None for a in self.axes):
             return
         self._collect_states()
-        if any([axis.apply_pending() for axis in self.axes]):
+        time_s = np.array([self.sample_index * self.sample_time_s])
+        if any([axis.apply_pending(float(axis.reference.evaluate(time_s)[0]))
+                for axis in self.axes]):
             self._sync_laws()
         self._set_limits()
 
