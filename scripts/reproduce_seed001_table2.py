@@ -511,16 +511,15 @@ WHY = {
     ("notch", "e_m"): "reproduced: the only fixed notch stable after the change is a slow "
                       "integral (k_i 20)",
     ("paper", "e_m"): "the ANF at 56 Hz is unstable on the 40 Hz stage (zeta -0.07) until the "
-                      "supervisor switches, r2 rings the mode in open loop, the restart of the "
-                      "set-aside PI kicks it, and the notch leaves it at zeta 0.014 "
-                      "(reproduce_seed001_fig9.py): e_m = e_m-cl = that ringing",
+                      "supervisor switches, r2 rings the mode in open loop, and the notch "
+                      "leaves it at zeta 0.014 (reproduce_seed001_fig9.py): e_m = e_m-cl = "
+                      "that ringing; the switch back is bumpless (notch.resume)",
     ("paper", "e_m_cl"): "our reading keeps the closed-loop samples around the switch; the "
                          "paper's values sit near our e_m settled",
-    ("paper", "e_rms"): "1.1-1.7x the paper's at 2-10 Hz",
-    ("default", "e_m"): "1 s of r2 at 1 V rings the mode up; no restart kick (1 s is a whole "
-                        "number of periods)",
-    ("ours", "e_m"): "r2 0.1 V: less ringing; the restart kick stays",
-    ("ours", "e_rms"): "1.1-1.6x the paper's at 1-10 Hz",
+    ("paper", "e_rms"): "0.7-2.5x the paper's at 1-10 Hz",
+    ("default", "e_m"): "1 s of r2 at 1 V rings the mode up",
+    ("ours", "e_m"): "r2 0.1 V: less ringing",
+    ("ours", "e_rms"): "0.6-1.0x the paper's at 1-10 Hz",
     ("truth", "e_m"): "POEDM's ceiling: perfect identification, no switch; already above "
                       "our PPF at 1-10 Hz",
 }
