@@ -40,6 +40,7 @@ SCENARIOS = {"default": 0.13, "payload_up": 0.13, "payload_down": 0.13, "estimat
 # identifies and closes it again within the cut
 POEDM_EVENT_S = 0.6
 SKIPPED_TOPICS = ("diagnostics", "rosout", "parameter_events")
+SHARED_TOPICS = ("/clock.",)   # published by every rig of a run
 RELATIVE_TOLERANCE = 1e-12
 
 
@@ -115,5 +116,13 @@ def test_recording_equals_the_kept_one(name, tmp_path, ros_env):
         assert texts[key] == kept_texts[key], f"{key} differs"
     assert sorted(numbers) == sorted(kept_numbers), "the recorded numeric fields differ"
     for key, kept in kept_numbers.items():
-        np.testing.assert_allclose(numbers[key], kept, rtol=RELATIVE_TOLERANCE, atol=0,
-                                   err_msg=key)
+        got = numbers[key]
+        if key.startswith(SHARED_TOPICS):   # several rigs publish it: their order is the race's
+            got, kept = _times(numbers, key), _times(kept_numbers, key)
+        np.testing.assert_allclose(got, kept, rtol=RELATIVE_TOLERANCE, atol=0, err_msg=key)
+
+
+def _times(numbers, key: str) -> np.ndarray:
+    """A shared topic's stamps as sorted seconds (its messages in any order)."""
+    topic = key.split(".", 1)[0]
+    return np.sort(numbers[f"{topic}.clock.sec"] + 1e-9 * numbers[f"{topic}.clock.nanosec"])
