@@ -221,3 +221,20 @@ def test_the_piezo_scenarios_load(name):
     scenario = load_scenario(name)
     assert all(r.hysteresis is not None and r.creep is not None
                for r in scenario.rigs.values())
+
+
+def test_stage_axes_agree_on_what_they_leave_at_its_default():
+    data = _stage_scenario()
+    data["axes"]["x"]["rig"]["sample_rate_hz"] = 30000       # the default, written once
+    assert scenario_from_mapping(data).stages == {"/xy": ("/x", "/y")}
+
+
+def test_a_preset_section_merges_key_by_key():
+    scenario = scenario_from_mapping({
+        "stages": {"s": {"preset": "seed003_xy_piezo", "axes": ["a", "b"]}},
+        "axes": {"a": {"rig": {"sample_rate_hz": 50000, "daq": {"sensor_noise_std_v": 1e-4},
+                               "hysteresis": {"feedforward": True}}},
+                 "b": {"rig": {"sample_rate_hz": 50000}}}})
+    a = scenario.rigs["/a"]
+    assert a.daq.sensor_noise_std_v == 1e-4 and a.daq.anti_aliasing_cutoff_hz == 849.8
+    assert a.hysteresis.loop_width == 0.12 and a.hysteresis_feedforward

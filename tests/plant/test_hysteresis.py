@@ -61,3 +61,9 @@ def test_the_operator_is_rate_independent():
 def test_bad_settings_are_refused_by_name(field, value):
     with pytest.raises(ValueError, match=f"hysteresis {field}"):
         Hysteresis(**{field: value})
+
+
+def test_a_loop_wider_than_the_shape_allows_is_refused():
+    with pytest.raises(ValueError, match="hysteresis loop_width must be below 0.422 with shape 1"):
+        Hysteresis(loop_width=0.45, shape=1.0)
+    assert Hysteresis(loop_width=0.42, shape=1.0).operator().linear_weight > 0

@@ -170,3 +170,14 @@ def test_a_one_axis_rig_takes_the_front_end_by_its_own_names():
                              "creep_per_decade": 0.02, "dac_min_v": -8.0, "dac_max_v": 6.0})
     assert settings.hysteresis.stroke_v == 8.0 and settings.hysteresis_feedforward
     assert build_loop(settings).run_block(30).sensor_v.shape == (30,)
+
+
+def test_a_stage_names_its_own_parameters_in_refusals():
+    from nanopos_rig.rig_settings import stage_settings
+
+    with pytest.raises(ParameterError) as err:
+        stage_settings({"axes": ["x", "y"], "wait_for_readers": ["recorder"]})
+    assert err.value.where == "wait_for_readers[1]"
+    with pytest.raises(ParameterError) as err:
+        stage_settings({"axes": ["x", "y"], "y.hysteresis_loop_width": 0.45})
+    assert err.value.where == "y.hysteresis_loop_width" and "below 0.422" in str(err.value)

@@ -1,9 +1,10 @@
 """Scripted launch of a scenario from the installed executables.
 
-By default (the scenario's ``compose`` key: true, but false in realtime pacing) each axis's
-nodes run in one process, a ``container`` (``nanopos_bringup.container``), as composable
-nodes in a ROS 2 component container; with one axis the recorder joins its container, with
-more it stays a process of its own (it must outlive every axis's container).
+By default (the scenario's ``compose`` key: true, but false in realtime pacing) each rig's
+nodes (the rig and the peers of the axes it carries) run in one process, a ``container``
+(``nanopos_bringup.container``), as composable nodes in a ROS 2 component container; with one
+rig the recorder joins its container, with more it stays a process of its own (it must outlive
+every rig's container).
 ``compose=False`` (``nanopos launch --processes``) runs every node as its own process, for
 isolation.
 
@@ -108,19 +109,19 @@ def container_commands(scenario: Scenario, params_dir: pathlib.Path,
     peers of the axes it carries, each with its parameters file written to ``params_dir``; the
     recorder, when given its parameters file, joins the container (one rig only:
     ``recorder_is_composed``)."""
-    by_axis: dict[str, list] = {}
+    by_rig: dict[str, list] = {}
     if recorder_params is not None:
         if not recorder_is_composed(scenario):
-            raise ValueError("the recorder is composed only with a single axis")
-        by_axis[scenario.groups[0]] = [
+            raise ValueError("the recorder is composed only with a single rig")
+        by_rig[scenario.groups[0]] = [
             ("nanopos_bringup/recorder", RECORDER, recorder_params)]
     for node in scenario.nodes:
         fqn = f"{node.namespace.rstrip('/')}/{node.name}"
-        by_axis.setdefault(scenario.group_of(node.namespace), []).append(
+        by_rig.setdefault(scenario.group_of(node.namespace), []).append(
             (f"{node.package}/{node.executable}", fqn, _params_file(node, params_dir)))
     executable = str(executable_path("nanopos_bringup", "container"))
     return {f"{namespace}/container": [executable] + container_command(nodes)
-            for namespace, nodes in by_axis.items()}
+            for namespace, nodes in by_rig.items()}
 
 
 def _carries_rig(label: str) -> bool:

@@ -16,8 +16,8 @@ whose schema is not the layout the decoders read (a recording made with other me
 definitions) is decoded by ``mcap_ros2`` instead, into the same records; ``fast=False`` does so
 for every channel. ``tests/bringup/test_recording.py`` checks both against ``mcap_ros2``.
 A stage's ``/<stage>/scan`` (the grating's height at the probe, ``ScanBlock``) is gathered
-into a :class:`ScanRecording` per stage, decoded by ``mcap_ros2`` (a few hundred messages a
-run). ``/clock``, ``scalars`` and any other topic are counted only.
+into a :class:`ScanRecording` per stage, decoded by ``mcap_ros2`` (one message a block).
+``/clock``, ``scalars`` and any other topic are counted only.
 """
 from __future__ import annotations
 
@@ -546,10 +546,17 @@ def read_recording(recording: pathlib.Path | str, *, fast: bool = True) -> Recor
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
             types.setdefault(channel.topic, channel.type)
             if channel.id not in handlers:
-                handlers[channel.id] = (None, "scan", DecoderFactory().decoder_for(
-                    channel.message_encoding, channel.schema))
-            scans.setdefault(channel.topic.rpartition("/")[0] or "/", []).append(
-                handlers[channel.id][2](bytes(data)))
+                decode = DecoderFactory().decoder_for(channel.message_encoding, channel.schema)
+                if decode is None:
+                    raise ValueError(f"recording {reader.path}: {channel.topic}: no cdr "
+                                     "encoding and ros2msg schema to decode it by")
+                handlers[channel.id] = (None, "scan", decode)
+            try:
+                message = handlers[channel.id][2](bytes(data))
+            except (struct.error, ValueError, IndexError, AttributeError, McapError) as err:
+                raise ValueError(f"recording {reader.path}: message {reader.count - 1} "
+                                 f"({channel.topic}) does not decode: {err}") from None
+            scans.setdefault(channel.topic.rpartition("/")[0] or "/", []).append(message)
             continue
         handler = handlers.get(channel.id)
         if handler is None:

@@ -18,7 +18,7 @@ from . import plots
 from .recording import Recording
 from .report_figures import axis_file_name
 from .report_metrics import COHERENCE_THRESHOLD, AxisMetrics, gain_series
-from .run_parameters import initial_tuning, matching_scenario
+from .run_parameters import initial_tuning, matching_scenario, rig_parameters
 
 __all__ = ["report_markdown"]
 
@@ -65,7 +65,7 @@ def _md_scenario(run_dir, params, axes: dict) -> list[str]:
                      "and the run folder has no params/)")
     lines.append(f"- run folder `{run_dir}`")
     for namespace, m in axes.items():
-        rig = params.get(f"{namespace}/rig", {})
+        rig = rig_parameters(params, namespace)
         lines.append(
             f"- {namespace}: {m.duration_s:.4f} s simulated, sample rate "
             f"{1 / m.sample_time_s:.0f} Hz, {m.block_size} samples a block, "

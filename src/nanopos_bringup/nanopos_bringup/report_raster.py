@@ -46,8 +46,13 @@ class StageScan:
     y_rms_error: float
 
 
-def _rig_parameters(params: dict, namespace: str) -> dict:
-    return params.get(f"{namespace}/rig", {})
+def _on_scan_grid(axis, first_sample: int, n: int) -> np.ndarray:
+    """The axis's reference at the scan's samples (NaN where no sensor block was recorded)."""
+    out = np.full(n, np.nan)
+    at = axis.sample_index - first_sample
+    keep = (at >= 0) & (at < n)
+    out[at[keep]] = axis.reference[keep]
+    return out
 
 
 def _grid(y_commanded: np.ndarray, x_commanded: np.ndarray) -> tuple[tuple, tuple[int, int]]:
@@ -62,7 +67,7 @@ def stage_scans(recording: Recording, params: dict) -> list[StageScan]:
     """Every stage of the recording that scanned a grating, in the order of the recording."""
     out = []
     for namespace, scanned in recording.scans.items():
-        rig = _rig_parameters(params, namespace)
+        rig = params.get(f"{namespace}/rig", {})   # the stage's own rig
         spec = rig.get("grating")
         if not spec or len(scanned.axes) < 2:
             continue
@@ -70,16 +75,20 @@ def stage_scans(recording: Recording, params: dict) -> list[StageScan]:
         x_axis, y_axis = (recording.axes.get(a) for a in scanned.axes[:2])
         if x_axis is None or y_axis is None or not x_axis.blocks or not y_axis.blocks:
             continue
-        n = min(scanned.height.size, x_axis.reference.size, y_axis.reference.size)
         gains = [float(rig.get(f"{a.strip('/')}.sensor_gain_v_per_unit", 1.0))
                  for a in scanned.axes[:2]]
-        x_cmd = x_axis.reference[:n] / gains[0]
-        y_cmd = y_axis.reference[:n] / gains[1]
-        extent, pixels = _grid(y_cmd, x_cmd)
+        n = scanned.height.size
+        x_cmd, y_cmd = (_on_scan_grid(axis, scanned.first_sample, n) / gain
+                        for axis, gain in zip((x_axis, y_axis), gains))
+        # a block the recording lost (of the scan or of an axis) is left out of the image
+        recorded = np.isfinite(scanned.height) & np.isfinite(x_cmd) & np.isfinite(y_cmd)
+        if not recorded.any():
+            continue
+        extent, pixels = _grid(y_cmd[recorded], x_cmd[recorded])
         scan = RasterScan(grating, extent, pixels, length_unit="stage unit")
-        recorded = np.isfinite(scanned.height[:n])     # a block the recording lost is left out
-        run = RasterRun(namespace.strip("/"), x_cmd, y_cmd, scanned.position[0, :n],
-                        scanned.position[1, :n], np.nan_to_num(scanned.height[:n]),
+        x_cmd, y_cmd = np.nan_to_num(x_cmd), np.nan_to_num(y_cmd)
+        run = RasterRun(namespace.strip("/"), x_cmd, y_cmd, np.nan_to_num(scanned.position[0]),
+                        np.nan_to_num(scanned.position[1]), np.nan_to_num(scanned.height),
                         trace_mask(x_cmd) & recorded)
         metrics = raster_metrics(run, scan)
         out.append(StageScan(namespace, scan, run, metrics.image_rms_error,

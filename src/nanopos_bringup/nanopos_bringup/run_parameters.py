@@ -77,8 +77,24 @@ def matching_scenario(params: dict) -> Scenario | None:
     return None
 
 
+def rig_parameters(params: dict, namespace: str) -> dict:
+    """The parameters of the rig carrying the axis ``namespace``, as a one-axis rig names them:
+    its own rig's, or a stage rig's whose ``axes`` name it (``AXIS.`` prefixes stripped, the
+    stage's parameters kept)."""
+    if f"{namespace}/rig" in params:
+        return params[f"{namespace}/rig"]
+    axis = namespace.strip("/")
+    for node, values in params.items():
+        if node.endswith("/rig") and axis in (values.get("axes") or []):
+            own = {k[len(axis) + 1:]: v for k, v in values.items() if k.startswith(f"{axis}.")}
+            stage = {k: v for k, v in values.items()
+                     if "." not in k and k not in ("axes", "couplings", "grating")}
+            return {**stage, **own}
+    return {}
+
+
 def initial_tuning(params: dict, namespace: str) -> dict:
     """The rig's initial tuning of an axis (``tuning_names``/``tuning_values``), by name."""
-    rig = params.get(f"{namespace}/rig", {})
+    rig = rig_parameters(params, namespace)
     names, values = rig.get("tuning_names") or [], rig.get("tuning_values") or []
     return {n: float(v) for n, v in zip(names, values) if isinstance(v, (int, float))}

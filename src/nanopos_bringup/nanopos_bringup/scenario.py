@@ -438,7 +438,7 @@ def scenario_from_mapping(data: Mapping, name: str = "scenario") -> Scenario:
                                         RIG_PARAMETERS))
     stages, scans = {}, []
     for stage, members in staged.items():
-        launched = _stage_launch(stage, members, data["stages"][stage])
+        launched = _stage_launch(stage, members, data["stages"][stage], rigs)
         rig_nodes.append(launched)
         stages[launched.namespace] = tuple(f"/{axis}" for axis, _, _ in members)
         if launched.parameters["grating"] != "{}":
@@ -478,12 +478,24 @@ def _with_stage_presets(data: Mapping, axes: Mapping):
         for axis, rig in preset_axes.items():
             _unknown(rig, _PRESET_RIG_KEYS, f"{file.name}.axes.{axis}")
             if named[axis] in axes:
-                axes[named[axis]]["rig"] = {**rig, **(axes[named[axis]].get("rig") or {})}
+                axes[named[axis]]["rig"] = _merged(rig, axes[named[axis]].get("rig") or {})
         section.setdefault("couplings", [
             {**c, "from": named.get(c.get("from"), c.get("from")),
              "to": named.get(c.get("to"), c.get("to"))} for c in preset.get("couplings", [])])
         del section["preset"]
     return {**data, "axes": axes, "stages": stages}, axes
+
+
+def _merged(preset: Mapping, written: Mapping) -> dict:
+    """A rig section from a preset's defaults and what the scenario writes; the sections that
+    are mappings (``daq``, ``hysteresis``, ``creep``) merge key by key."""
+    out = dict(preset)
+    for key, value in written.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = {**out[key], **value}
+        else:
+            out[key] = value
+    return out
 
 
 def _stages(spec, axes: Mapping) -> dict[str, str]:
@@ -515,19 +527,21 @@ _STAGE_NAMES = {p.name for p in STAGE_PARAMETERS}
 _AXIS_NAMES = {p.name for p in AXIS_PARAMETERS}
 
 
-def _stage_launch(stage: str, members, section: Mapping) -> NodeLaunch:
+def _stage_launch(stage: str, members, section: Mapping, rigs: Mapping) -> NodeLaunch:
     """The rig of a stage: its axes' parameters prefixed, the stage's from its first axis (they
     must agree: one sample loop has one rate and one block size), its couplings and grating."""
     path = f"stages.{stage}"
     first_axis, first, _ = members[0]
-    params: dict[str, Any] = {k: v for k, v in first.items() if k in _STAGE_NAMES}
+    params: dict[str, Any] = {k: v for k, v in rigs[f"/{first_axis}"].values.items()
+                              if k in _STAGE_NAMES and k not in _STAGE_KEYS}
     where: dict[str, str] = {}
     for axis, values, axis_where in members:
         for key in ("sample_rate_hz", "block_size", "lockstep_timeout_s"):
-            if values.get(key) != first.get(key):
+            mine, theirs = (rigs[f"/{a}"].values[key] for a in (axis, first_axis))
+            if mine != theirs:
                 raise ValueError(f"{path}: axes {first_axis} and {axis} differ in {key} "
-                                 f"({first.get(key)!r} and {values.get(key)!r}); a stage's axes "
-                                 "share one sample loop")
+                                 f"({theirs!r} and {mine!r}); a stage's axes share one sample "
+                                 "loop")
         for key, value in values.items():
             if key in _AXIS_NAMES:
                 params[f"{axis}.{key}"] = value

@@ -1,1 +1,2 @@
-"""nanopos_plant: the emulated stage and its DAQ chain (models only), references, payload events."""
+"""nanopos_plant: the stage models (modal stage, DAQ chain and its discretisation, piezo
+hysteresis and creep, payload events, references, the scanned sample), stage identification."""

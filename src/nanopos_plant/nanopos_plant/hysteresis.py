@@ -109,17 +109,33 @@ class Hysteresis:
         if isinstance(self.plays, bool) or not isinstance(self.plays, int) \
                 or not 1 <= self.plays <= 64:
             raise ValueError(f"hysteresis plays must be an integer in 1..64, got {self.plays!r}")
+        widest = self._widest()
+        if width >= widest:
+            raise ValueError(f"hysteresis loop_width must be below {widest:.3g} with shape "
+                             f"{self.shape:g} and {self.plays} plays (wider needs a negative "
+                             f"linear weight), got {width!r}")
 
-    def operator(self) -> PlayOperator:
+    def _sums(self):
+        """The thresholds, the shape's weights, and ``S1``, ``S0`` of the width formula: at
+        ``u = 0`` a play of threshold ``r`` opens the loop by ``2 min(r, stroke - r)`` (one that
+        has not moved since the last reversal sits at ``-+(stroke - r)``); at ``u = stroke``
+        it is at ``stroke - r``. At ``w_0 = 1`` and ``w_i = c shape_i`` the width over the
+        peak-to-peak is ``c S1 / (stroke + c S0)``."""
         stroke = float(self.stroke_v)
         thresholds = stroke * (np.arange(1, self.plays + 1) - 0.5) / self.plays
         shape_weights = np.exp(-self.shape * thresholds / stroke)
-        # at u = 0 a play of threshold r opens the loop by 2 min(r, stroke - r) (one that has
-        # not moved since the last reversal sits at -+(stroke - r)); at u = stroke it is at
-        # stroke - r. At w_0 = 1 and w_i = c shape_i: width / peak-to-peak = c S1 / (stroke +
-        # c S0), solved for c.
         opening = float(np.sum(shape_weights * np.minimum(thresholds, stroke - thresholds)))
         above = float(np.sum(shape_weights * (stroke - thresholds)))
+        return thresholds, shape_weights, opening, above
+
+    def _widest(self) -> float:
+        """The width ``c S1 / (stroke + c S0)`` tends to as ``c`` grows: ``S1 / S0``."""
+        _, _, opening, above = self._sums()
+        return opening / above
+
+    def operator(self) -> PlayOperator:
+        stroke = float(self.stroke_v)
+        thresholds, shape_weights, opening, above = self._sums()
         scale = self.loop_width * stroke / (opening - self.loop_width * above)
         gain = stroke / (stroke + scale * above)
         return PlayOperator(gain, thresholds, gain * scale * shape_weights)

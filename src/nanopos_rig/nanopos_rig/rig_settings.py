@@ -231,6 +231,10 @@ def stage_settings(values: Mapping[str, Any]) -> StageSettings:
     if len(set(names)) != len(names):
         fail(OWNER, "axes", list(axes), "must not name an axis twice")
     v = check_values(rig_schema(names), values, OWNER)
+    for index, reader in enumerate(v["wait_for_readers"], start=1):
+        if not reader.startswith("/"):
+            fail(OWNER, "wait_for_readers", reader, "must be a fully qualified node name "
+                 "(starting with /)", index=index)
     stage = {p.name: v[p.name] for p in STAGE_PARAMETERS}
     per_axis = {}
     for name in names or [""]:
@@ -258,10 +262,6 @@ def rig_settings(values: Mapping[str, Any]) -> RigSettings:
 
 def _axis_settings(v: Mapping[str, Any]) -> RigSettings:
     sample_time_s = 1.0 / v["sample_rate_hz"]
-    for index, reader in enumerate(v["wait_for_readers"], start=1):
-        if not reader.startswith("/"):
-            fail(OWNER, "wait_for_readers", reader, "must be a fully qualified node name "
-                 "(starting with /)", index=index)
     plant = _plant(v)
     nyquist_hz = v["sample_rate_hz"] / 2
     for key in ("reconstruction_cutoff_hz", "anti_aliasing_cutoff_hz"):
@@ -289,8 +289,11 @@ def _axis_settings(v: Mapping[str, Any]) -> RigSettings:
     hysteresis = None
     if v["hysteresis_loop_width"] > 0:
         stroke_v = max(abs(v["dac_min_v"]), abs(v["dac_max_v"]))
-        hysteresis = Hysteresis(v["hysteresis_loop_width"], stroke_v, v["hysteresis_shape"],
-                                v["hysteresis_plays"])
+        try:
+            hysteresis = Hysteresis(v["hysteresis_loop_width"], stroke_v, v["hysteresis_shape"],
+                                    v["hysteresis_plays"])
+        except ValueError as err:
+            fail(OWNER, "hysteresis_loop_width", v["hysteresis_loop_width"], str(err))
     elif v["hysteresis_feedforward"]:
         fail(OWNER, "hysteresis_feedforward", True, "needs a hysteresis model to invert "
              "(hysteresis_loop_width > 0)")
