@@ -47,6 +47,8 @@ import math
 import numpy as np
 from scipy import optimize, signal
 
+from nanopos_common.checks import positive
+
 from .frf import FrequencyResponse, frf_h1
 from .modal import ModalPlant
 
@@ -91,13 +93,6 @@ class ModalFit:
         """The fitted model's response as measured: hold and delay included."""
         f = np.asarray(frequency_hz, float)
         return self.plant.frequency_response(f) * _measurement(f, self.hold_s, self.delay_s)
-
-
-def _positive(name, value):
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) \
-            or not math.isfinite(value) or value <= 0:
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-    return float(value)
 
 
 def _band(band_hz):
@@ -253,9 +248,7 @@ def fit_modes(frf: FrequencyResponse, n_modes: int, *, band_hz=None, min_coheren
     if not isinstance(fit_delay, bool):
         raise ValueError(f"fit_delay must be a bool, got {fit_delay!r}")
     for name, value in (("hold_s", hold_s), ("delay_s", delay_s)):
-        if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                or not math.isfinite(value) or value < 0:
-            raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+        positive(name, value, allow_zero=True)
     data = _fit_bins(frf, band_hz, min_coherence)
     peaks_found = n_modes
     if initial is None:
@@ -316,7 +309,7 @@ def identify(actuator_v, sensor_v, sample_time_s: float, *, n_modes: int = 4, ba
     """
     if not isinstance(zero_order_hold, bool):
         raise ValueError(f"zero_order_hold must be a bool, got {zero_order_hold!r}")
-    sample_time_s = _positive("sample_time_s", sample_time_s)
+    sample_time_s = positive("sample_time_s", sample_time_s)
     frf = frf_h1(actuator_v, sensor_v, sample_time_s, segment_samples=segment_samples,
                  window=window, overlap=overlap)
     return fit_modes(frf, n_modes, band_hz=band_hz, min_coherence=min_coherence,
