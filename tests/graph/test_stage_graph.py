@@ -46,6 +46,14 @@ def test_the_scan_is_the_grating_at_the_true_position(stage_run):
     assert np.sqrt(np.mean((x.sensor_v - scan.position[0]) ** 2)) < 1e-3
 
 
+def test_the_scan_decodes_from_its_cdr_bytes_as_mcap_ros2_decodes_it(stage_run):
+    summary, _ = stage_run
+    fast, slow = (read_recording(summary.bag_dir, fast=f).scans["/xy"] for f in (True, False))
+    assert fast.axes == slow.axes and fast.first_sample == slow.first_sample
+    assert np.array_equal(fast.height, slow.height)
+    assert np.array_equal(fast.position, slow.position)
+
+
 def test_the_rig_names_its_parameters_per_axis(stage_run):
     _, run_dir = stage_run
     text = (pathlib.Path(run_dir) / "params" / "xy.rig.yaml").read_text()

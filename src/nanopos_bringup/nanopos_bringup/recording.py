@@ -16,7 +16,7 @@ whose schema is not the layout the decoders read (a recording made with other me
 definitions) is decoded by ``mcap_ros2`` instead, into the same records; ``fast=False`` does so
 for every channel. ``tests/bringup/test_recording.py`` checks both against ``mcap_ros2``.
 A stage's ``/<stage>/scan`` (the grating's height at the probe, ``ScanBlock``) is gathered
-into a :class:`ScanRecording` per stage, decoded by ``mcap_ros2`` (one message a block).
+into a :class:`ScanRecording` per stage, decoded the same way.
 ``/clock``, ``scalars`` and any other topic are counted only.
 """
 from __future__ import annotations
@@ -44,6 +44,7 @@ __all__ = ["Stamp", "TruthRecord", "EstimateRecord", "TuningRecord", "ModeRecord
 # the axis topics decoded; the others (``scalars``, the per-block reduction for live plotters)
 # say nothing the sensor blocks do not
 DECODED_TOPICS = ("sensor", "truth", "estimate", "tuning", "mode", "diagnostics")
+SCAN_TYPE = "nanopos_interfaces/msg/ScanBlock"   # a stage's /<stage>/scan
 
 
 class Stamp(NamedTuple):
@@ -228,6 +229,7 @@ _SENSOR_FIXED = struct.Struct("<QQdB3xI")  # block, first_sample, sample_time_s,
 _BLOCK_MODE = struct.Struct("<QB")        # block, mode
 _ESTIMATE_FIXED = struct.Struct("<5dI")   # omega, sigma, zeta, ratio, operation time; restarts
 _MODE_FIXED = struct.Struct("<3d")
+_SCAN_FIXED = struct.Struct("<QQd")       # block, first_sample, sample_time_s
 
 
 def _check(buf) -> None:
@@ -261,12 +263,8 @@ def _strings(buf, pos: int) -> tuple[tuple, int]:
 
 
 def _float64s(buf, pos: int) -> tuple[np.ndarray, int]:
-    pos += (4 - pos) % 4
-    (n,) = _U32.unpack_from(buf, pos)
-    pos += 4
-    if n:
-        pos += (4 - pos) % 8
-    return np.frombuffer(buf, "<f8", n, pos), pos + 8 * n
+    n, data, pos = _float64_bytes(buf, pos)
+    return np.frombuffer(data, "<f8", n), pos
 
 
 def _fixed(layout: struct.Struct, align: int, buf, pos: int) -> tuple[tuple, int]:
@@ -398,6 +396,8 @@ _LAYOUTS = {
     "mode": {"": "std_msgs/Header header; uint64 block; uint8 mode; "
                  "float64 closed_loop_observer; float64 open_loop_observer; "
                  "float64 identification_std_v; string reason"},
+    "scan": {"": "std_msgs/Header header; uint64 block; uint64 first_sample; "
+                 "float64 sample_time_s; string[] axes; float64[] height; float64[] position"},
     "diagnostics": {"": "std_msgs/Header header; DiagnosticStatus[] status",
                     "diagnostic_msgs/DiagnosticStatus": "byte level; string name; "
                     "string message; string hardware_id; KeyValue[] values",
@@ -460,6 +460,25 @@ def _from_message(leaf: str, m, index: int):
 
 
 # --- the pass ----------------------------------------------------------------------------
+
+class _ScanMessage(NamedTuple):
+    """The fields of a ScanBlock that ``_scan`` joins."""
+
+    first_sample: int
+    axes: tuple
+    height: np.ndarray
+    position: np.ndarray
+
+
+def _scan_block(buf) -> _ScanMessage:
+    _check(buf)
+    _, pos = _header(buf, 4)
+    (_, first, _), pos = _fixed(_SCAN_FIXED, 8, buf, pos)
+    axes, pos = _strings(buf, pos)
+    height, pos = _float64s(buf, pos)
+    position, _ = _float64s(buf, pos)
+    return _ScanMessage(first, axes, height, position)
+
 
 _FAST = {"sensor": _sensor, "truth": _truth, "estimate": _estimate, "tuning": _tuning,
          "mode": _mode, "diagnostics": _diagnostics}
@@ -546,13 +565,9 @@ def read_recording(recording: pathlib.Path | str, *, fast: bool = True) -> Recor
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
             types.setdefault(channel.topic, channel.type)
             if channel.id not in handlers:
-                decode = DecoderFactory().decoder_for(channel.message_encoding, channel.schema)
-                if decode is None:
-                    raise ValueError(f"recording {reader.path}: {channel.topic}: no cdr "
-                                     "encoding and ros2msg schema to decode it by")
-                handlers[channel.id] = (None, "scan", decode)
+                handlers[channel.id] = (None, "scan", _scan_decoder(channel, fast, reader))
             try:
-                message = handlers[channel.id][2](bytes(data))
+                message = handlers[channel.id][2](data)
             except (struct.error, ValueError, IndexError, AttributeError, McapError) as err:
                 raise ValueError(f"recording {reader.path}: message {reader.count - 1} "
                                  f"({channel.topic}) does not decode: {err}") from None
@@ -580,7 +595,15 @@ def read_recording(recording: pathlib.Path | str, *, fast: bool = True) -> Recor
                      {ns: _scan(ns, messages) for ns, messages in scans.items()})
 
 
-SCAN_TYPE = "nanopos_interfaces/msg/ScanBlock"
+def _scan_decoder(channel: RecordedChannel, fast: bool, reader: BagReader):
+    """``f(data) -> _ScanMessage`` (or an mcap_ros2 message with the same fields)."""
+    if fast and _fast_decodable("scan", channel):
+        return _scan_block
+    decode = DecoderFactory().decoder_for(channel.message_encoding, channel.schema)
+    if decode is None:
+        raise ValueError(f"recording {reader.path}: {channel.topic}: no cdr encoding and "
+                         "ros2msg schema to decode it by")
+    return lambda data: decode(bytes(data))
 
 
 def _scan(namespace: str, messages: list) -> ScanRecording:
