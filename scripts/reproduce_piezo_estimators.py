@@ -506,9 +506,10 @@ def main(argv=None) -> int:
     parser.add_argument("--out", type=pathlib.Path, default=runs_dir("reproduce_piezo_estimators"),
                         help="folder of the PNG")
     parser.add_argument("--no-plot", action="store_true", help="print the tables only")
-    parser.add_argument("--sigma-tolerance", type=float, default=0.0,
-                        help="the controller's sigma_tolerance for decide (default 0: the "
-                             "estimate as it is; 0.2 checks sigma x 0.8 and x 1.2 too)")
+    parser.add_argument("--sigma-tolerance", type=float, default=HYSTERESIS.sigma_tolerance(),
+                        help="the controller's sigma_tolerance for decide (default: the "
+                             f"piezo stage's, {HYSTERESIS.sigma_tolerance():.3f}, as a scenario "
+                             "derives it; 0: the estimate as it is, the linear stage's default)")
     args = parser.parse_args(argv)
     for scheme, rig in RIGS.items():   # the controller's check, as its parameter sets it
         RIGS[scheme] = dataclasses.replace(rig, sigma_tolerance=args.sigma_tolerance)
@@ -516,7 +517,8 @@ def main(argv=None) -> int:
     print(f"Seed 000 X axis (Table I, 4 modes), 30 kHz, open loop; piezo stage: "
           f"{HYSTERESIS.loop_width:.0%} loop over +-{HYSTERESIS.stroke_v:g} V (w_0 = "
           f"{SLOPES['w_0']:.3f}, W_n = {SLOPES['W_n']:.3f}), {CREEP.per_decade:.0%} creep per "
-          f"decade; {args.seeds} seeds per row.")
+          f"decade; {args.seeds} seeds per row; the controller's sigma_tolerance "
+          f"{args.sigma_tolerance:.3f}.")
     rows = []
     for experiment in EXPERIMENTS:
         pair = {front: run_row(experiment, front, seeds) for front in FRONTS}

@@ -238,3 +238,22 @@ def test_a_preset_section_merges_key_by_key():
     a = scenario.rigs["/a"]
     assert a.daq.sensor_noise_std_v == 1e-4 and a.daq.anti_aliasing_cutoff_hz == 849.8
     assert a.hysteresis.loop_width == 0.12 and a.hysteresis_feedforward
+
+
+def test_a_hysteretic_stages_controller_allows_for_its_sigma_error():
+    """The controller of an axis with hysteresis checks and designs over the sigma interval
+    its stage leaves a linear estimate (``Hysteresis.sigma_tolerance``); one on a linear stage
+    keeps the default 0, and its parameters are as before. A value the scenario writes wins."""
+    from nanopos_plant.hysteresis import Hysteresis
+
+    def controller(scenario, namespace="/x"):
+        return next(n for n in scenario.nodes
+                    if n.name == "controller" and n.namespace == namespace).parameters
+
+    expected = Hysteresis(loop_width=0.12).sigma_tolerance()
+    assert controller(load_scenario("raster_payload"))["sigma_tolerance"] == \
+        pytest.approx(expected)
+    assert "sigma_tolerance" not in controller(load_scenario("default"))
+    data = yaml.safe_load((config_dir() / "scenarios" / "raster_payload.yaml").read_text())
+    data["axes"]["x"]["controller"]["sigma_tolerance"] = 0.05
+    assert controller(scenario_from_mapping(data))["sigma_tolerance"] == 0.05

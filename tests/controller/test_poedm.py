@@ -68,6 +68,30 @@ def test_error_growth_ignores_a_steady_lag_and_catches_ringing():
     assert "L_c" in next(d.reason for d in growing if d.reason)
 
 
+def test_an_identification_scheduled_or_requested_leaves_a_loop_that_tracks_well():
+    poedm = Poedm(PoedmSettings(min_closed_loop_s=10.0, identification_std_v=0.5,
+                                identify_at_s=(0.0405, 0.02)))
+    decisions = _run_closed(poedm, 0.01, 60)     # a steady loop, and t_c0 far away
+    switches = [k for k, d in enumerate(decisions) if d.reason]
+    assert switches == [19]                      # the end of block 19 is t = 20 ms
+    assert decisions[19].mode == OPEN_LOOP_IDENTIFICATION
+    assert decisions[19].identification_std_v == 0.5
+    assert "scheduled at 0.02 s" in decisions[19].reason
+    assert not poedm.request_identification()    # identifying already: refused
+    poedm._switch(CLOSED_LOOP, 0.06)             # back in closed loop at 60 ms
+    # 40.5 ms fell during the identification: it is used up, not deferred
+    assert all(d.mode == CLOSED_LOOP for d in _run_closed(poedm, 0.01, 5, t0=0.06))
+    assert poedm.request_identification()
+    decision = poedm.decide(0.066)
+    assert decision.mode == OPEN_LOOP_IDENTIFICATION and "requested" in decision.reason
+
+
+def test_identify_at_s_reaches_the_supervisor_from_its_parameter():
+    settings, _ = supervisor_settings({"identify_at_s": [3.3, 1.0]})
+    assert settings.identify_at_s == (3.3, 1.0)
+    assert supervisor_settings({})[0].identify_at_s == ()
+
+
 def test_identification_completes_on_agreeing_estimates_after_t_o0():
     poedm = _error_band(min_closed_loop_s=0.0, min_identification_s=0.05, min_estimates=3,
                         estimate_tolerance=0.02)
@@ -190,6 +214,7 @@ def test_observer_weight_for_a_memory():
     ({"wait_for_estimate": "yes"}, "wait_for_estimate"), ({"gain": 1.0}, "gain"),
     ({"identification_std_v": float("nan")}, "identification_std_v"),
     ({"error_growth_limit": 0.5}, "error_growth_limit"),
+    ({"identify_at_s": [1.0, -0.5]}, "identify_at_s"),
 ])
 def test_bad_supervisor_parameters(values, key):
     with pytest.raises(ValueError) as err:

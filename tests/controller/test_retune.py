@@ -1,4 +1,5 @@
 """Retuning decisions: bounds, non-finite estimates, unstable loops, rate limit, auto_retune."""
+import dataclasses
 import math
 
 import pytest
@@ -117,3 +118,53 @@ def test_bounds_are_inclusive_and_configurable():
     assert "f1 = 5.0 Hz outside [10, 100] Hz" in bounds.check(2 * math.pi * 5.0, 0.01, 20.0)
     assert "zeta = 0.03 outside [0.01, 0.02]" in bounds.check(2 * math.pi * 50.0, 0.03, 20.0)
     assert "sigma = 25 outside [10, 20]" in bounds.check(2 * math.pi * 50.0, 0.015, 25.0)
+
+
+def test_tuning_for_designs_for_the_top_of_the_sigma_interval():
+    from nanopos_controller.retune import tuning_for, tuning_rule
+
+    rig = RigContext()
+    omega, zeta, sigma = 2 * math.pi * 716.2, 0.0155, 2600.0
+    exact = tuning_rule("irc")(omega, zeta, sigma, rig)
+    assert (tuning_for("irc", omega, zeta, sigma, rig) == exact).all()
+    tolerant = dataclasses.replace(rig, sigma_tolerance=0.25)
+    assert (tuning_for("irc", omega, zeta, sigma, tolerant)
+            == tuning_rule("irc")(omega, zeta, sigma * 1.25, rig)).all()
+
+
+@pytest.mark.parametrize("scheme", ["irc", "pi2"])
+def test_no_tuning_the_linear_stage_refuses_is_accepted_from_a_hysteretic_stages_estimate(scheme):
+    """The small-drive estimate of the piezo stage reads sigma sqrt(w_0) of Table I's
+    (docs/stage_nonlinear.md: -14.9 %). With the stage's own tolerance every tuning decide
+    accepts from it keeps the margin on the linear stage (Table I's four modes); without one,
+    IRC's is accepted and unstable there."""
+    import numpy as np
+
+    from nanopos_controller.pi2_law import pi2_loop_for
+    from nanopos_controller.stability import check_plant_loop
+    from nanopos_plant.daq import DaqChain
+    from nanopos_plant.hysteresis import Hysteresis
+    from nanopos_plant.presets import load_plant
+
+    stage = load_plant("seed000_x")
+    mode, hysteresis = stage.modes[0], Hysteresis(loop_width=0.12)
+    w_0, _ = hysteresis.operator().slope_range()
+    estimate = (mode.omega_n_rad_s, mode.zeta, mode.sigma * math.sqrt(w_0))
+    t_s = 1 / 30e3
+    cutoff_hz = (pi2_loop_for(mode.omega_n_rad_s, mode.zeta, mode.sigma, cutoff_hz=None,
+                              sample_time_s=t_s).cutoff_hz if scheme == "pi2" else 0.0)
+    rig = RigContext(sample_time_s=t_s, reconstruction_cutoff_hz=cutoff_hz,
+                     anti_aliasing_cutoff_hz=cutoff_hz)
+    daq = DaqChain(reconstruction_cutoff_hz=cutoff_hz, anti_aliasing_cutoff_hz=cutoff_hz)
+
+    def on_linear_stage(tolerance):
+        decision = decide(scheme, *estimate,
+                          rig=dataclasses.replace(rig, sigma_tolerance=tolerance))
+        assert decision.accepted, decision.reason
+        return check_plant_loop(scheme, np.array(decision.values), stage, daq,
+                                sample_time_s=t_s)
+
+    assert hysteresis.sigma_tolerance() == pytest.approx(1 / math.sqrt(w_0) - 1)
+    assert on_linear_stage(hysteresis.sigma_tolerance()).stable
+    if scheme == "irc":
+        assert not on_linear_stage(0.0).stable

@@ -66,3 +66,41 @@ def test_the_report_images_the_scan(stage_run, tmp_path):
     report = make_report(summary.bag_dir.parent, tmp_path)
     assert "xy_raster" in report.figures and report.figures["xy_raster"].stat().st_size > 10000
     assert "## Raster scans" in report.markdown_path.read_text()
+
+
+def test_a_payload_during_a_scan_is_identified_and_retuned_online(tmp_path):
+    """raster_payload with its change and identification moved early (0.4 s and 0.45 s of a
+    1.2 s scan): the supervisor leaves closed loop when asked, the tracker identifies the new
+    mode in open loop, the controller retunes from those estimates only, the loop closes
+    again, and the report images the rows before the change and after the identification."""
+    import os
+
+    import yaml
+
+    from nanopos_bringup.report_raster import stage_scans
+    from nanopos_bringup.run_parameters import read_run_parameters
+    from nanopos_bringup.scenario import scenario_from_mapping
+    from nanopos_common.paths import config_dir
+
+    data = yaml.safe_load((config_dir() / "scenarios" / "raster_payload.yaml").read_text())
+    x = data["axes"]["x"]
+    x["rig"]["events"][0]["time_s"] = 0.4
+    x["supervisor"]["identify_at_s"] = [0.45]
+    summary = launch(scenario_from_mapping(data, "raster_payload_early"), duration_s=1.2,
+                     run_dir=tmp_path / "run", domain_id=70 + os.getpid() % 10, out=None)
+    assert summary.ok, summary.format()
+    axis = read_recording(summary.bag_dir).axes["/x"]
+    switches = [(m.time_s, m.mode, m.reason) for m in axis.modes if m.reason]
+    assert [mode for _, mode, _ in switches] == [1, 0], switches
+    assert "scheduled at 0.45 s" in switches[0][2] and switches[0][0] == pytest.approx(0.45)
+    accepted = [t for t in axis.tunings if t.accepted]
+    assert accepted and all(t.estimate.mode == 1 for t in accepted)   # identification only
+    f1_hz = accepted[-1].estimate.omega_n_rad_s / (2 * np.pi)
+    assert f1_hz == pytest.approx(505.0, rel=0.02)
+    assert switches[0][0] < accepted[0].time_s < switches[1][0]
+    _, params = read_run_parameters(tmp_path / "run")
+    (scan,) = stage_scans(read_recording(summary.bag_dir), params)
+    before, after = scan.phases
+    assert before.label.startswith("before the change at 0.4 s") and before.rows.stop >= 1
+    assert "after the" in after.label and after.rows.start > before.rows.stop
+    assert np.isfinite([before.image_rms_error, after.image_rms_error]).all()

@@ -236,6 +236,9 @@ def _md_raster(scans, figures: dict) -> list[str]:
     for item in scans:
         lines.append(f"| {item.namespace} | {item.image_rms_error:.3f} | {item.x_rms_error:.4g} | "
                      f"{item.y_rms_error:.4g} | {item.scan.pixels[0]} x {item.scan.pixels[1]} |")
+        for phase in item.phases:
+            lines.append(f"| {item.namespace}, {phase.label} | {phase.image_rms_error:.3f} | "
+                         f"{phase.x_rms_error:.4g} | {phase.y_rms_error:.4g} | |")
     lines.append("")
     for name in [f"{s.namespace.strip('/')}_raster" for s in scans] + ["raster_comparison"]:
         if name in figures:

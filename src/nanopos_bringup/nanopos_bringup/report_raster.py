@@ -29,14 +29,27 @@ from .raster_figures import (
 )
 from .recording import Recording
 
-__all__ = ["StageScan", "stage_scans", "raster_figures_of"]
+__all__ = ["ScanPhase", "StageScan", "stage_scans", "scan_phases", "raster_figures_of"]
 
 PIXELS_PER_LINE = 64
 
 
 @dataclasses.dataclass(frozen=True)
+class ScanPhase:
+    """The image rows scanned wholly in one part of a run whose stage changed: before its
+    first plant change, or after the last retune (or mode switch) that followed it."""
+
+    label: str
+    rows: slice
+    image_rms_error: float
+    x_rms_error: float
+    y_rms_error: float
+
+
+@dataclasses.dataclass(frozen=True)
 class StageScan:
-    """One stage's scan, ready to image: its geometry, its samples and its metrics."""
+    """One stage's scan, ready to image: its geometry, its samples, its metrics, and the
+    metrics before and after a plant change (``scan_phases``)."""
 
     namespace: str
     scan: RasterScan
@@ -44,6 +57,55 @@ class StageScan:
     image_rms_error: float
     x_rms_error: float
     y_rms_error: float
+    phases: tuple[ScanPhase, ...] = ()
+
+
+def _settled_s(axes, change_s: float) -> tuple[float, str]:
+    """When the stage's axes last changed their loop after ``change_s``: the last accepted
+    tuning or the end of the last identification, with what it was; the change itself if
+    neither followed it."""
+    last, what = change_s, "the change, not retuned"
+    for axis in axes:
+        for tuning in axis.tunings:
+            if tuning.accepted and tuning.time_s >= change_s and tuning.time_s >= last:
+                last, what = tuning.time_s, "the retune"
+        identifying = [m.time_s for m in axis.modes if m.mode != 0 and m.time_s >= change_s]
+        if identifying and identifying[-1] >= last:
+            last, what = identifying[-1] + axis.sample_time_s * axis.block_samples[-1], \
+                "the identification"
+    return last, what
+
+
+def scan_phases(run: RasterRun, scan: RasterScan, axes, first_sample: int) -> tuple:
+    """The image's metrics over the rows scanned wholly before the stage's first plant change
+    (a payload: a ``truth`` message after the start) and wholly after the loop settled again
+    (``_settled_s``); none when the plant never changed. Rows follow the slow axis's
+    commanded position."""
+    changes = [t.time_s for axis in axes for t in axis.truth if t.first_sample > 0]
+    if not changes:
+        return ()
+    change_s = min(changes)
+    settled_s, what = _settled_s(axes, change_s)
+    sample_time_s = axes[0].sample_time_s
+    n_rows = scan.pixels[1]
+
+    def row_at(time_s: float) -> int:
+        at = min(max(int(round(time_s / sample_time_s)) - first_sample, 0),
+                 run.y_commanded.size - 1)
+        y = run.y_commanded[at]
+        return int(np.floor((y - scan.extent[2]) / (scan.extent[3] - scan.extent[2]) * n_rows))
+
+    phases = []
+    for label, rows in ((f"before the change at {change_s:g} s", slice(0, row_at(change_s))),
+                        (f"after {what} at {settled_s:.4g} s",
+                         slice(row_at(settled_s) + 1, n_rows))):
+        start, stop, _ = rows.indices(n_rows)
+        if stop > start:
+            metrics = raster_metrics(run, scan, rows)
+            phases.append(ScanPhase(f"{label} (rows {start}-{stop - 1})", rows,
+                                    metrics.image_rms_error, metrics.x_rms_error,
+                                    metrics.y_rms_error))
+    return tuple(phases)
 
 
 def _on_scan_grid(axis, first_sample: int, n: int) -> np.ndarray:
@@ -92,7 +154,10 @@ def stage_scans(recording: Recording, params: dict) -> list[StageScan]:
                         trace_mask(x_cmd) & recorded)
         metrics = raster_metrics(run, scan)
         out.append(StageScan(namespace, scan, run, metrics.image_rms_error,
-                             metrics.x_rms_error, metrics.y_rms_error))
+                             metrics.x_rms_error, metrics.y_rms_error,
+                             scan_phases(run, scan, [recording.axes[a] for a in scanned.axes
+                                                     if a in recording.axes],
+                                         scanned.first_sample)))
     return out
 
 

@@ -58,7 +58,7 @@ from nanopos_common.paths import config_dir
 from nanopos_controller.controller_settings import CONTROLLER_PARAMETERS, controller_settings
 from nanopos_controller.laws import get_law
 from nanopos_controller.poedm import check_identification_threshold
-from nanopos_controller.retune import RigContext, check_tuning, tuning_rule
+from nanopos_controller.retune import RigContext, check_tuning, tuning_for
 from nanopos_controller.supervisor_settings import SUPERVISOR_PARAMETERS, supervisor_settings
 from nanopos_estimator.estimator_settings import ESTIMATOR_PARAMETERS, estimator_settings
 from nanopos_estimator.rls import make_settings as vff_settings
@@ -98,8 +98,9 @@ _DAQ_KEYS = {"dac_bits", "dac_min_v", "dac_max_v", "adc_bits", "adc_min_v", "adc
 class NodeSection:
     """An axis section besides ``rig``: the node it starts and how its parameters are made.
 
-    ``derive`` takes the rig's parameters and returns the ones this node takes from the rig
-    (sample rate, DAC range, filters), so that a scenario says them once.
+    ``derive`` takes the rig's settings and returns the parameters this node takes from the rig
+    (sample rate, DAC range, filters, the controller's ``sigma_tolerance`` on a hysteretic
+    stage), so that a scenario says them once.
     """
 
     package: str
@@ -107,22 +108,32 @@ class NodeSection:
     peer: str                 # the rig's lockstep peer name
     schema: tuple
     validate: Callable[[Mapping[str, Any]], Any]
-    derive: Callable[[Mapping[str, Any]], dict]
+    derive: Callable[[RigSettings], dict]
 
 
 _RIG_CONTEXT_KEYS = ("sample_rate_hz", "dac_min_v", "dac_max_v", "reconstruction_cutoff_hz",
                      "anti_aliasing_cutoff_hz")   # what RigContext.from_rig reads of a rig
 
 
-def _controller_from_rig(rig: Mapping[str, Any]) -> dict:
-    return {key: rig[key] for key in _RIG_CONTEXT_KEYS}
+def stage_sigma_tolerance(rig: RigSettings) -> float:
+    """The relative sigma error a rig's stage leaves a linear estimate: its hysteresis's
+    (``Hysteresis.sigma_tolerance``, 0.18 for the presets' 12 % loop), 0 for a linear
+    stage; the default of the axis's controller's ``sigma_tolerance``."""
+    return 0.0 if rig.hysteresis is None else rig.hysteresis.sigma_tolerance()
 
 
-def _estimator_from_rig(rig: Mapping[str, Any]) -> dict:
-    return {"sample_rate_hz": rig["sample_rate_hz"]}
+def _controller_from_rig(rig: RigSettings) -> dict:
+    derived = {key: rig.values[key] for key in _RIG_CONTEXT_KEYS}
+    if rig.hysteresis is not None:   # a linear stage's controller keeps the default, 0
+        derived["sigma_tolerance"] = stage_sigma_tolerance(rig)
+    return derived
 
 
-def _supervisor_from_rig(rig: Mapping[str, Any]) -> dict:
+def _estimator_from_rig(rig: RigSettings) -> dict:
+    return {"sample_rate_hz": rig.values["sample_rate_hz"]}
+
+
+def _supervisor_from_rig(rig: RigSettings) -> dict:
     return {}
 
 
@@ -319,13 +330,13 @@ def _checked_rig(params: Mapping[str, Any], where: Mapping[str, str], path: str)
 
 def _tuning_for_preset(spec: Mapping, rig: RigSettings, path: str) -> dict:
     """The scheme's tuning rule applied to mode 1 of a preset (a controller pre-tuned for the
-    nominal stage, seed 000 Sec. IV-B), for a rig whose parameters are valid."""
+    nominal stage, seed 000 Sec. IV-B), for a rig whose parameters are valid. The preset's
+    mode is the linear stage's own, not an estimate: no ``sigma_tolerance``."""
     scheme = rig.values["scheme"]
     context = RigContext.from_rig(rig.values)
     try:
-        rule = tuning_rule(scheme)
         mode = load_plant(spec["tune_for"]).modes[0]
-        values = rule(mode.omega_n_rad_s, mode.zeta, mode.sigma, context)
+        values = tuning_for(scheme, mode.omega_n_rad_s, mode.zeta, mode.sigma, context)
         # the controller's check of every tuning it sends, on the preset's mode 1
         verdict = check_tuning(scheme, values, mode.omega_n_rad_s, mode.zeta, mode.sigma,
                                context)
@@ -344,7 +355,7 @@ def _node_launch(spec: NodeSection, section: str, values, rig: RigSettings,
     _unknown(values, {p.name for p in spec.schema}, path)
     values = {k: json.dumps(v) if k == "settings" and isinstance(v, Mapping) else v
               for k, v in values.items()}
-    derived = spec.derive(rig.values)
+    derived = spec.derive(rig)
     params = {**derived, **values}
     # a key of this section is where the user wrote it, else where the rig took it from
     where = {key: rig_where[key] for key in derived if key in rig_where and key not in values}

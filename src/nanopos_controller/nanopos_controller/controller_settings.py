@@ -31,10 +31,10 @@ CONTROLLER_PARAMETERS = (
               "at most the Nyquist frequency)", **_NOT_NEGATIVE),
     Parameter("min_modulus_margin", 0.1, "smallest accepted min|1 + L| of the predicted loop",
               **_BELOW_ONE),
-    Parameter("sigma_tolerance", 0.0, "relative error of the estimated sigma the stability "
-              "check allows for: the loop must keep its margin with sigma scaled by 1 -+ this "
-              "(0: the estimate as it is; piezo stages with hysteresis: 0.2)", minimum=0.0,
-              maximum=0.9),
+    Parameter("sigma_tolerance", 0.0, "relative error of the estimated sigma allowed for: "
+              "the rule designs for sigma x (1 + this) and the loop must keep its margin with "
+              "sigma scaled by 1 -+ this (0: the estimate as it is; a scenario sets a "
+              "hysteretic stage's, 0.18 for a 12 % loop)", minimum=0.0, maximum=0.9),
     Parameter("min_frequency_hz", 50.0, "estimates of f1 below this are refused, Hz "
               "(below max_frequency_hz)", **_POSITIVE),
     Parameter("max_frequency_hz", 5000.0, "estimates of f1 above this are refused, Hz",

@@ -126,6 +126,7 @@ class PoedmSettings:
     lambda_min: float = VFF_LAMBDA_MIN          # the tracker's: L_o0 = (1 + lambda_min)/2
     min_estimates: int = 3
     estimate_tolerance: float = 0.02
+    identify_at_s: tuple[float, ...] = ()      # identifications asked for, simulated s
 
     def __post_init__(self):
         if self.closed_loop_observer not in ("error_growth", "error_band", "log_error"):
@@ -149,6 +150,11 @@ class PoedmSettings:
                 or self.min_estimates < 1:
             raise ValueError(f"supervisor parameter min_estimates: must be an integer >= 1, "
                              f"got {self.min_estimates!r}")
+        for time_s in self.identify_at_s:
+            if isinstance(time_s, bool) or not isinstance(time_s, (int, float)) or \
+                    not math.isfinite(time_s) or time_s < 0.0:
+                raise ValueError(f"supervisor parameter identify_at_s: times must be finite "
+                                 f"and >= 0 s, got {time_s!r}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -183,6 +189,17 @@ class Poedm:
         self._observed = False
         self._forgetting_factor = math.nan
         self._agreeing: list[float] = []
+        self._scheduled = sorted(float(t) for t in settings.identify_at_s)
+        self._requested = False
+
+    def request_identification(self) -> bool:
+        """Leave closed loop for an identification at the next decision, whatever ``L_c``
+        shows and however long the loop has been closed (a lab's request after a change it
+        knows of: a payload, a new sample). False if an identification is running already."""
+        if self.mode != CLOSED_LOOP:
+            return False
+        self._requested = True
+        return True
 
     @property
     def closed_loop_observer(self) -> float:
@@ -248,9 +265,16 @@ class Poedm:
         s = self.settings
         in_mode_s = time_s - self.mode_since_s
         reason = ""
+        due = [t for t in self._scheduled if t <= time_s + 1e-9]   # block times carry rounding
+        self._scheduled = self._scheduled[len(due):]
         if self.mode == CLOSED_LOOP:
             l_c = self.closed_loop_observer
-            if in_mode_s >= s.min_closed_loop_s and l_c > self.closed_loop_threshold:
+            if self._requested or due:
+                asked = "requested" if self._requested else f"scheduled at {due[-1]:g} s"
+                reason = f"identification {asked} (L_c {l_c:.4g}): identifying"
+                self._requested = False
+                self._switch(OPEN_LOOP_IDENTIFICATION, time_s)
+            elif in_mode_s >= s.min_closed_loop_s and l_c > self.closed_loop_threshold:
                 reason = (f"L_c {l_c:.4g} > L_c0 {self.closed_loop_threshold:.4g} after "
                           f"{in_mode_s:.3f} s in closed loop: identifying")
                 self._switch(OPEN_LOOP_IDENTIFICATION, time_s)

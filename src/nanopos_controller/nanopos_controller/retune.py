@@ -3,7 +3,9 @@
 ``decide`` is the whole decision the controller node takes for one converged estimate; it is
 pure so that scripts (Fig. 6c, Table III) take the same decisions as the node. A tuning is
 accepted only if the estimate is finite and within the configured bounds, the scheme's rule
-gives finite gains, and the loop predicted from the estimate passes ``stability``'s check.
+gives finite gains, and the loop predicted from the estimate passes ``stability``'s check;
+with the rig's ``sigma_tolerance`` the rule designs for the top of the estimate's sigma
+interval and the check covers the interval (``tuning_for``, ``check_tuning``).
 
 Each law's record (``laws.LAWS``) carries its rule; ``RULES`` and ``FIXED_SCHEMES`` are views
 of them. ``irc`` is eq. 16 of seed 000 (``irc.tuning_rule``); ``pi2`` is the Sec. 4 tuning of
@@ -21,6 +23,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import numpy as np
+
 from .laws import LAWS, get_law
 from .pi2_law import PI2_K_II_RATIO, PI2_K_P_RATIO, PI2_SENSOR_CUTOFF_HZ, pi2_loop_for
 from .rig_context import RigContext
@@ -28,7 +32,8 @@ from .stability import StabilityVerdict, check_closed_loop
 
 # pi2_loop_for and the PI2_* ratios are the pi2 rule's (pi2_law.py), kept importable from here
 
-__all__ = ["RigContext", "EstimateBounds", "Decision", "tuning_rule", "check_tuning", "decide",
+__all__ = ["RigContext", "EstimateBounds", "Decision", "tuning_rule", "tuning_for", "check_tuning",
+           "decide",
            "RULES", "FIXED_SCHEMES", "Retuner", "pi2_loop_for", "PI2_K_P_RATIO", "PI2_K_II_RATIO",
            "PI2_SENSOR_CUTOFF_HZ"]
 
@@ -79,6 +84,20 @@ def tuning_rule(scheme: str):
         raise ValueError(f"scheme must be one of {sorted(RULES)}, got {scheme!r}") from None
 
 
+def tuning_for(scheme: str, omega_n_rad_s: float, zeta: float, sigma: float,
+               rig: RigContext) -> np.ndarray:
+    """The scheme's rule for an estimate, designed for the top of its sigma interval:
+    ``sigma (1 + rig.sigma_tolerance)``.
+
+    Every rule scales its loop gain with the inverse of the estimated static gain, and a loop
+    loses its margin as the stage's gain rises above the design's (IRC's feed-through must
+    outweigh the stage's static gain: eq. 16 leaves about 2 dB upward, docs/irc.md), while a
+    lower gain only slows it. Designing for the largest ``sigma`` the tolerance allows keeps
+    the design's margin at that end of ``check_tuning``'s interval. With a tolerance of 0 this
+    is the rule itself."""
+    return tuning_rule(scheme)(omega_n_rad_s, zeta, sigma * (1.0 + rig.sigma_tolerance), rig)
+
+
 @dataclasses.dataclass(frozen=True)
 class Decision:
     accepted: bool
@@ -115,14 +134,14 @@ def check_tuning(scheme: str, params, omega_n_rad_s: float, zeta: float, sigma: 
 def decide(scheme: str, omega_n_rad_s: float, zeta: float, sigma: float, *,
            rig: RigContext = RigContext(), bounds: EstimateBounds = EstimateBounds()) -> Decision:
     """The tuning for ``scheme`` from an estimate, accepted or refused with a reason."""
-    rule = tuning_rule(scheme)
+    tuning_rule(scheme)   # an unknown scheme is the caller's error: raised, not refused
     if scheme in FIXED_SCHEMES:
         return Decision(False, FIXED_SCHEMES[scheme])
     why = bounds.check(omega_n_rad_s, zeta, sigma)
     if why:
         return Decision(False, why)
     try:
-        params = rule(omega_n_rad_s, zeta, sigma, rig)
+        params = tuning_for(scheme, omega_n_rad_s, zeta, sigma, rig)
     except ValueError as err:
         return Decision(False, f"no tuning: {err}")
     names = get_law(scheme).param_names

@@ -21,10 +21,10 @@ class RigContext:
 
     Cut-offs of 0 mean no filter. ``beta_k_v`` is ``β_K`` of seed 003, eq. (5), for the
     ``pi2`` rule (2 V, the value of ``scripts/reproduce_seed003_windup.py``).
-    ``sigma_tolerance``: the relative error of an estimate's ``sigma`` the stability check
-    allows for, checking the loop with ``sigma`` scaled by ``1 - t``, 1 and ``1 + t`` (a piezo
-    stage's hysteresis lowers the small-signal gain a linear estimator sees:
-    docs/stage_nonlinear.md).
+    ``sigma_tolerance``: the relative error of an estimate's ``sigma`` allowed for: the rule
+    designs for ``sigma (1 + t)`` (``retune.tuning_for``) and the check closes the loop with
+    ``sigma`` scaled by ``1 - t``, 1 and ``1 + t`` (a piezo stage's hysteresis lowers the
+    small-signal gain a linear estimator sees: docs/stage_nonlinear.md).
     """
 
     sample_time_s: float = 1.0 / DEFAULT_SAMPLE_RATE_HZ

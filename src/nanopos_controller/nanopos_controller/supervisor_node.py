@@ -4,12 +4,14 @@ It answers every sensor block with one ``SupervisorMode`` (a lockstep peer of th
 mode the rig is to run from the next block on, the two observers and, in identification, the
 standard deviation of the identification noise. With ``wait_for_estimate`` it answers block k
 only once estimate k has arrived as well, so that its decision depends on the same data in
-every run.
+every run. ``~/identify`` (std_srvs/Trigger) asks for an identification at the next block,
+as the ``identify_at_s`` parameter does at given simulated times (``Poedm.request_identification``).
 """
 from __future__ import annotations
 
 import numpy as np
 from rclpy.node import Node
+from std_srvs.srv import Trigger
 
 from nanopos_common.acks import wait_for_acks
 from nanopos_common.entry import run_node
@@ -40,7 +42,15 @@ class Supervisor(Node):
         self.blocks: dict[int, SensorBlock] = {}
         self.estimates: dict[int, ParameterEstimate] = {}
         self.next_block = None
+        self.create_service(Trigger, "~/identify", self._on_identify)
         serve_endpoints_matched(self)
+
+    def _on_identify(self, _request, response):
+        response.success = self.poedm.request_identification()
+        response.message = ("identification at the next block" if response.success else
+                            "refused: an identification is running")
+        self.get_logger().info(f"~/identify: {response.message}")
+        return response
 
     def _on_block(self, msg: SensorBlock):
         self.blocks[msg.block] = msg

@@ -50,6 +50,9 @@ SUPERVISOR_PARAMETERS = (
     Parameter("estimate_tolerance", _DEFAULTS.estimate_tolerance,
               "relative spread of agreeing estimates", minimum=0.0, exclusive_minimum=True,
               **_FIXED),
+    Parameter("identify_at_s", [0.0], "simulated times, s, at which closed loop is left for an "
+              "identification whatever L_c shows (a change the lab knows of: a payload, a new "
+              "sample; the ~/identify service asks at once)", minimum=0.0, **_FIXED),
     Parameter("wait_for_estimate", True,
               "answer block k only after estimate k has arrived (deterministic in lockstep)",
               **_FIXED),
@@ -60,4 +63,5 @@ def supervisor_settings(values: Mapping[str, Any]) -> tuple[PoedmSettings, bool]
     """``(PoedmSettings, wait_for_estimate)``; a bad value gives a one-line reason."""
     v = check_values(SUPERVISOR_PARAMETERS, values, OWNER)
     wait = v.pop("wait_for_estimate")
+    v["identify_at_s"] = tuple(v["identify_at_s"])
     return PoedmSettings(**v), wait

@@ -41,6 +41,11 @@ class PlayOperator:
         w_inverse = -w[1:] / (cumulative[1:] * cumulative[:-1])
         return PlayOperator(1.0 / w[0], r_inverse[1:], w_inverse)
 
+    def slope_range(self) -> tuple[float, float]:
+        """The operator's smallest and largest local slope: ``w_0`` right after a reversal
+        (no play moves) and ``W_n = w_0 + ... + w_n`` once every play moves."""
+        return float(self.linear_weight), float(self.linear_weight + np.sum(self.weights))
+
     def packed(self) -> np.ndarray:
         """``[w_0, r_1..r_n, w_1..w_n]`` for the compiled loop."""
         return np.concatenate([[self.linear_weight], self.thresholds_v, self.weights])
@@ -132,6 +137,19 @@ class Hysteresis:
         """The width ``c S1 / (stroke + c S0)`` tends to as ``c`` grows: ``S1 / S0``."""
         _, _, opening, above = self._sums()
         return opening / above
+
+    def sigma_tolerance(self) -> float:
+        """How far below the linear stage's ``sigma`` a linear estimate may read, relative to
+        the estimate: ``1 / sqrt(w_0) - 1``.
+
+        A linear estimator reads ``sigma`` as ``sqrt(g)`` times the linear stage's, ``g`` the
+        front end's gain for its drive: ``w_0`` (``PlayOperator.slope_range``) for a drive
+        under the smallest play's threshold, up to 1 for a full stroke (the weights keep the
+        linear stage's gain at full stroke). So the linear stage's ``sigma`` is at most
+        ``1 / sqrt(w_0)`` times any estimate (docs/stage_nonlinear.md: 0.18 for the presets'
+        12 % loop)."""
+        low, _ = self.operator().slope_range()
+        return float(1.0 / np.sqrt(low) - 1.0)
 
     def operator(self) -> PlayOperator:
         stroke = float(self.stroke_v)
