@@ -393,3 +393,26 @@ def test_resume_after_identification(scheme):
         assert outputs == pytest.approx([0.37] * 3, abs=1e-9)
     else:
         assert np.array_equal(resumed, before)
+
+
+@pytest.mark.parametrize("names, values, why", [
+    (("k_d", "d", "k_t", "sample_time_s", "u_min_v", "u_max_v", "k_d"),
+     (1.0, -1.0, 1.0, 3e-5, -10.0, 10.0, 2.0), "once"),                     # a name twice
+    (("k_d", "d", "k_t", "sample_time_s", "u_min_v", "u_max_v"),
+     (1.0, -1.0, 1.0, 3e-5, -10.0, 10.0, 99.0), "7 values"),                # a value too many
+    (("k_d", "d", "k_t", "sample_time_s", "u_min_v"), (1.0, -1.0, 1.0, 3e-5, -10.0),
+     "missing"),
+    (("k_d", "d", "k_t", "sample_time_s", "u_min_v", "gain"),
+     (1.0, -1.0, 1.0, 3e-5, -10.0, 10.0), "unknown"),
+])
+def test_a_tuning_must_pair_each_name_with_one_value(names, values, why):
+    with pytest.raises(ValueError, match=why) as err:
+        laws.get_law("irc").params_from(names, values)
+    assert "\n" not in str(err.value)
+
+
+def test_a_tuning_in_any_order_is_the_laws_vector():
+    law = laws.get_law("irc")
+    given = dict(zip(law.param_names, (1.0, -1.0, 2.0, 3e-5, -10.0, 10.0)))
+    names = tuple(reversed(law.param_names))
+    assert law.params_from(names, [given[n] for n in names]).tolist() == list(given.values())

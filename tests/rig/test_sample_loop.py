@@ -152,6 +152,22 @@ def test_identification_mode_adds_noise_and_sets_the_law_aside():
     np.testing.assert_allclose(back.actuator_v, 0.05)
 
 
+def test_the_next_mode_is_the_one_requested_last():
+    """The rig compares each supervisor answer with the mode of the next block: open then
+    closed within one block leaves the loop closed."""
+    loop = SampleLoop(load_plant("seed000_x"), IDEAL, TS_S, Constant(0.1), seed=1)
+    loop.request_tuning("open_loop", [0.5])
+    axis = loop.axes[0]
+    assert axis.next_mode == CLOSED_LOOP
+    loop.request_mode(OPEN_LOOP_IDENTIFICATION, identification_std_v=0.2)
+    assert (axis.mode, axis.next_mode) == (CLOSED_LOOP, OPEN_LOOP_IDENTIFICATION)
+    loop.request_mode(CLOSED_LOOP)
+    assert axis.next_mode == CLOSED_LOOP
+    block = loop.run_block(300)
+    assert block.mode == CLOSED_LOOP
+    np.testing.assert_allclose(block.actuator_v, 0.05)
+
+
 def test_bad_tuning_is_refused():
     loop = SampleLoop(load_plant("seed000_x"), IDEAL, TS_S, Constant(0.1))
     with pytest.raises(ValueError, match="open_loop"):

@@ -11,7 +11,8 @@ from :func:`sensor_block_number`.
 
 The graph's messages are decoded straight from their CDR bytes (little-endian, each primitive
 aligned to its size from the start of the payload; arrays by ``numpy.frombuffer``), several
-times faster than rclpy's or ``mcap_ros2``'s deserialisation (docs/performance.md). A channel
+times faster than rclpy's or ``mcap_ros2``'s deserialisation; sensor blocks and estimates,
+most of a run, many at a time (``cdr_batches``; docs/performance.md). A channel
 whose schema is not the layout the decoders read (a recording made with other message
 definitions) is decoded by ``mcap_ros2`` instead, into the same records; ``fast=False`` does so
 for every channel. ``tests/bringup/test_recording.py`` checks both against ``mcap_ros2``.
@@ -22,6 +23,7 @@ into a :class:`ScanRecording` per stage, decoded the same way.
 from __future__ import annotations
 
 import dataclasses
+import gc
 import math
 import pathlib
 import struct
@@ -34,6 +36,7 @@ from mcap_ros2.decoder import DecoderFactory
 from nanopos_common.stamps import seconds
 
 from .bag import BagReader, RecordedChannel
+from .cdr_batches import estimate_layout, read_batch, sensor_layout
 from .message_definitions import definition_fields
 from .scenario import GRAPH_TOPICS
 
@@ -485,13 +488,18 @@ _FAST = {"sensor": _sensor, "truth": _truth, "estimate": _estimate, "tuning": _t
 
 
 class _AxisBuilder:
-    """Gathers the messages of one axis namespace in file order."""
+    """Gathers the messages of one axis namespace in file order. Sensor blocks and estimates
+    read by the CDR decoders are kept as bytes (``defer``) and read many at a time at the end
+    (``cdr_batches``); a message whose layout differs from its batch's is read on its own."""
 
     def __init__(self, namespace: str):
         self.axis = AxisRecording(namespace)
-        self.blocks: list[tuple] = []
+        self.blocks: list[tuple] = []          # sensor records of mcap_ros2-decoded channels
+        self.deferred: dict[str, list] = {"sensor": [], "estimate": []}   # (index, bytes)
 
     def add(self, leaf: str, record) -> None:
+        if self.deferred.get(leaf):   # another channel of the topic: keep the file's order
+            self._decode_one_by_one(leaf)
         if leaf == "sensor":
             self.blocks.append(record)
         elif leaf == "diagnostics":
@@ -499,8 +507,28 @@ class _AxisBuilder:
         else:
             getattr(self.axis, _LISTS[leaf]).append(record)
 
+    def defer(self, leaf: str, index: int, data: bytes) -> None:
+        self.deferred[leaf].append((index, data))
+
+    def _decode_one_by_one(self, leaf: str) -> None:
+        deferred, self.deferred[leaf] = self.deferred[leaf], []
+        for index, data in deferred:
+            self.add(leaf, _FAST[leaf](data, index))
+
     def finish(self) -> AxisRecording:
-        axis, blocks = self.axis, self.blocks
+        """The axis's recording; a ``ValueError`` naming the first message that does not
+        decode (``where(index)``: its place in the file)."""
+        axis = self.axis
+        try:
+            if self.deferred["estimate"]:
+                axis.estimates += _estimates_of(self.deferred["estimate"])
+            if self.deferred["sensor"] and not self.blocks:
+                _blocks_of(axis, self.deferred["sensor"])
+                return axis
+        except (struct.error, ValueError, IndexError) as err:
+            raise _BatchError(str(err)) from None
+        self._decode_one_by_one("sensor")
+        blocks = self.blocks
         axis.block_time_s = np.array([b[0] for b in blocks], float)
         axis.block_index = np.array([b[1] for b in blocks], np.int64)
         axis.block_first_sample = np.array([b[2] for b in blocks], np.int64)
@@ -513,6 +541,88 @@ class _AxisBuilder:
             setattr(axis, name, np.frombuffer(b"".join([b[7 + i] for b in blocks]), "<f8")
                     .astype(float))
         return axis
+
+
+class _BatchError(ValueError):
+    """A deferred message did not decode; the reader decodes them one by one to name it."""
+
+
+def _by_length(deferred: list) -> dict[int, list]:
+    """Positions in ``deferred`` by message length."""
+    groups: dict[int, list] = {}
+    for position, (_, data) in enumerate(deferred):
+        groups.setdefault(len(data), []).append(position)
+    return groups
+
+
+def _read_groups(deferred: list, layout_of, decode_one):
+    """``(batches, singles)``: for each length, the batch of the messages that share its
+    first one's layout, as ``(positions, values)``; and the others decoded one by one, as
+    ``(position, record)``."""
+    batches, singles = [], []
+    for positions in _by_length(deferred).values():
+        batch = read_batch([deferred[p][1] for p in positions], layout_of)
+        batches.append((np.asarray(positions)[batch.rows], batch.values))
+        left = np.setdiff1d(np.arange(len(positions)), batch.rows, assume_unique=True)
+        singles += [(positions[i], decode_one(*deferred[positions[i]][::-1])) for i in left]
+    return batches, singles
+
+
+def _stamp_seconds(values: dict) -> np.ndarray:
+    """``seconds`` of each message's header stamp, as ``stamps.seconds`` computes it."""
+    return values["sec"].astype(float) + values["nanosec"] * 1e-9
+
+
+def _estimates_of(deferred: list) -> list:
+    """The deferred estimates as records, in file order."""
+    batches, singles = _read_groups(deferred, estimate_layout, _estimate)
+    records: list = [None] * len(deferred)
+    for positions, v in batches:
+        columns = zip([deferred[p][0] for p in positions], _stamp_seconds(v).tolist(),
+                      v["block"].tolist(), v["mode"].tolist(), v["method"],
+                      (v["converged"] != 0).tolist(), v["omega_n_rad_s"].tolist(),
+                      v["sigma"].tolist(), v["zeta"].tolist(), v["convergence_ratio"].tolist(),
+                      v["operation_time_s"].tolist(), v["restarts"].tolist(),
+                      v["forgetting_factor"].tolist(), v["reason"])
+        for position, fields in zip(positions.tolist(), columns):
+            records[position] = EstimateRecord._make(fields)
+    for position, record in singles:
+        records[position] = record
+    return records
+
+
+def _blocks_of(axis: AxisRecording, deferred: list) -> None:
+    """The deferred sensor blocks into the axis's per-block arrays and samples."""
+    batches, singles = _read_groups(deferred, sensor_layout, _sensor)
+    n = len(deferred)
+    time_s, sample_time_s = np.empty(n), np.empty(n)
+    index, first, mode, samples = (np.empty(n, np.int64) for _ in range(4))
+    scheme: list = [None] * n
+    for positions, v in batches:
+        time_s[positions], sample_time_s[positions] = _stamp_seconds(v), v["sample_time_s"]
+        index[positions], first[positions] = v["block"], v["first_sample"]
+        mode[positions], samples[positions] = v["mode"], v["sensor_v"].shape[1]
+        for position, text in zip(positions.tolist(), v["scheme"]):
+            scheme[position] = text
+    for position, b in singles:
+        time_s[position], index[position], first[position], sample_time_s[position] = b[:4]
+        mode[position], scheme[position], samples[position] = b[4:7]
+    starts = np.concatenate([[0], np.cumsum(samples)[:-1]])
+    arrays = {name: np.empty(int(samples.sum())) for name in
+              ("reference", "actuator_v", "sensor_v")}
+    for positions, v in batches:
+        at = starts[positions][:, None] + np.arange(v["sensor_v"].shape[1])
+        for name, out in arrays.items():
+            out[at] = v[name]
+    for position, b in singles:
+        at = slice(starts[position], starts[position] + samples[position])
+        for i, out in enumerate(arrays.values()):
+            out[at] = np.frombuffer(b[7 + i], "<f8")
+    axis.block_time_s, axis.block_index, axis.block_first_sample = time_s, index, first
+    axis.block_mode, axis.block_scheme, axis.block_samples = mode, scheme, samples
+    axis.sample_time_s = float(sample_time_s[-1])
+    for name, out in arrays.items():
+        setattr(axis, name, out)
 
 
 _LISTS = {"truth": "truth", "estimate": "estimates", "tuning": "tunings", "mode": "modes"}
@@ -551,7 +661,19 @@ def read_recording(recording: pathlib.Path | str, *, fast: bool = True) -> Recor
         No such file or folder, a folder without a ``.mcap`` file, or a message of an axis
         topic that does not decode (named with its topic and position).
     """
-    reader = BagReader(recording)
+    # the records hold no cycles: the cyclic collector's passes over the hundreds of
+    # thousands made here took 40 % of a long run's read (docs/performance.md)
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        return _read(BagReader(recording), fast)
+    finally:
+        if collecting:
+            gc.enable()
+
+
+def _read(reader: BagReader, fast: bool) -> Recording:
+    """The one pass of ``read_recording``."""
     builders: dict[str, _AxisBuilder] = {}
     counts: dict[str, int] = {}
     types: dict[str, str] = {}
@@ -584,15 +706,36 @@ def read_recording(recording: pathlib.Path | str, *, fast: bool = True) -> Recor
         builder, leaf, decode = handler
         if decode is not None:
             index = reader.count - 1
+            if leaf in builder.deferred and decode is _FAST[leaf]:
+                builder.defer(leaf, index, bytes(data))
+                continue
             try:
                 record = decode(data, index)
             except (struct.error, ValueError, IndexError, AttributeError, McapError) as err:
                 raise ValueError(f"recording {reader.path}: message {index} ({channel.topic}) "
                                  f"does not decode: {err}") from None
             builder.add(leaf, record)
-    return Recording(reader.path, {ns: b.finish() for ns, b in builders.items()}, counts, types,
+    return Recording(reader.path, {ns: _finished(b, ns, reader.path)
+                                   for ns, b in builders.items()}, counts, types,
                      reader.count, last_ns, reader.complete, reader.problem,
                      {ns: _scan(ns, messages) for ns, messages in scans.items()})
+
+
+def _finished(builder: _AxisBuilder, namespace: str, path) -> AxisRecording:
+    """``builder.finish()``; if a deferred message does not decode, the first that does not,
+    named with its topic and place in the file."""
+    try:
+        return builder.finish()
+    except _BatchError:
+        for leaf, deferred in builder.deferred.items():
+            topic = f"{namespace.rstrip('/')}/{leaf}"
+            for index, data in deferred:
+                try:
+                    _FAST[leaf](data, index)
+                except (struct.error, ValueError, IndexError) as err:
+                    raise ValueError(f"recording {path}: message {index} ({topic}) does not "
+                                     f"decode: {err}") from None
+        raise
 
 
 def _scan_decoder(channel: RecordedChannel, fast: bool, reader: BagReader):

@@ -104,7 +104,13 @@ class ControlLaw:
         return dict(zip(self.param_names, self.param_units))
 
     def params_from(self, names, values) -> np.ndarray:
-        """Order a tuning's ``names``/``values`` as this law's parameter vector."""
+        """Order a tuning's ``names``/``values`` as this law's parameter vector; a
+        ``ValueError`` unless they pair one to one, each of this law's names once."""
+        names, values = list(names), list(values)
+        if len(names) != len(values) or len(set(names)) != len(names):
+            raise ValueError(f"tuning for {self.name}: needs each of {list(self.param_names)} "
+                             f"once with one value each, got names {names} and "
+                             f"{len(values)} values")
         given = dict(zip(names, values))
         missing = [n for n in self.param_names if n not in given]
         extra = sorted(set(given) - set(self.param_names))

@@ -149,8 +149,10 @@ def decide(scheme: str, omega_n_rad_s: float, zeta: float, sigma: float, *,
     values = tuple(float(v) for v in params)
     if not verdict.stable:
         return Decision(False, verdict.reason, names, values, verdict.modulus_margin)
+    allowed = (f" over sigma -+{rig.sigma_tolerance:.3g} (designed for the top)"
+               if rig.sigma_tolerance else "")
     return Decision(True, f"retuned from f1 {omega_n_rad_s / (2 * math.pi):.1f} Hz, "
-                          f"modulus margin {verdict.modulus_margin:.3f}",
+                          f"modulus margin {verdict.modulus_margin:.3f}{allowed}",
                     names, values, verdict.modulus_margin)
 
 

@@ -191,7 +191,8 @@ class Rig(Node):
         self._came_back(axis, "supervisor", axis.barrier.answered("supervisor", msg.block),
                         msg.block)
         self._wake_if_answered()
-        if msg.mode != self.loop.axes[axis.index].mode:
+        # against the mode of the next block: open then closed within one block stays closed
+        if msg.mode != self.loop.axes[axis.index].next_mode:
             try:
                 self.loop.request_mode(axis.index, msg.mode, msg.identification_std_v)
             except ValueError as err:

@@ -298,6 +298,11 @@ class _Axis:
                              f"{law.param_names}, got {params.tolist()}")
         self.pending_law = (law, params.copy())
 
+    @property
+    def next_mode(self) -> int:
+        """The mode from the next block boundary on: the one requested, else the current."""
+        return self.mode if self.pending_mode is None else self.pending_mode[0]
+
     def request_mode(self, mode: int, identification_std_v: float) -> None:
         if mode not in (CLOSED_LOOP, OPEN_LOOP_IDENTIFICATION):
             raise ValueError(
