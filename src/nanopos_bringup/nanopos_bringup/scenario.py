@@ -52,7 +52,7 @@ from typing import Any, Callable, Mapping
 
 import yaml
 
-from nanopos_common.checks import ParameterError
+from nanopos_common.checks import ParameterError, refuse_unknown_keys
 from nanopos_common.estimation_methods import identification_by_forgetting_factor
 from nanopos_common.paths import config_dir
 from nanopos_controller.controller_settings import CONTROLLER_PARAMETERS, controller_settings
@@ -236,10 +236,7 @@ class Scenario:
 def _unknown(mapping: Mapping, allowed, path: str):
     if not isinstance(mapping, Mapping):
         raise ValueError(f"{path}: must be a mapping, got {mapping!r}")
-    extra = sorted(set(mapping) - set(allowed))
-    if extra:
-        where = f"{path}.{extra[0]}" if path else extra[0]
-        raise ValueError(f"{where}: unknown key (allowed: {', '.join(sorted(allowed))})")
+    refuse_unknown_keys(path, mapping, allowed)
 
 
 def _rig_parameters(rig: Mapping, path: str) -> tuple[dict[str, Any], dict[str, str],

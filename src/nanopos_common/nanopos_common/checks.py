@@ -82,11 +82,12 @@ def positive(name: str, value, *, allow_zero: bool = False) -> float:
 
 def refuse_unknown_keys(where: str, given, known, *, what: str = "") -> None:
     """A ``ValueError`` naming the first key of ``given`` not in ``known``, as the user wrote
-    it: ``events.speed: unknown key for a payload event (known: kind, time_s)``."""
+    it: ``events.speed: unknown key for a payload event (known: kind, time_s)``; ``where``
+    empty for the keys of a document's top level."""
     unknown = sorted(set(given) - set(known))
     if unknown:
-        raise ValueError(f"{where}.{unknown[0]}: unknown key{what} "
-                         f"(known: {', '.join(sorted(known))})")
+        name = f"{where}.{unknown[0]}" if where else str(unknown[0])
+        raise ValueError(f"{name}: unknown key{what} (known: {', '.join(sorted(known))})")
 
 
 def fail(owner: str, keys: str | Sequence[str], value: Any, reason: str, *,
