@@ -4,8 +4,10 @@
 # calibrated open loop and with IRC's integral tracking, and seed 003's stage with the same
 # front end (seed003_xy_piezo.yaml) a grating of pitch 0.1 um under PI² with conditional
 # integrators (seed 003's rule has no stable PI² on seed 000's stage). The fast axis (x)
-# tracks a 5 Hz triangle (10 lines/s, trace and retrace) over most of the stroke, the slow
-# axis (y) a staircase of 32 lines, one trace/retrace pair per step: 6.4 s, 64 lines. Each stage's rig
+# tracks a 5 Hz triangle (10 lines/s, trace and retrace) over most of the stroke, falling
+# from 0 at t = 0 so that each trace rises from a quarter to three quarters of a period; the
+# slow axis (y) a staircase of 32 lines, one trace/retrace pair per step, stepping at whole
+# periods, the middle of a retrace, so that each trace is at one y: 6.4 s. Each stage's rig
 # samples the grating at the stage's true position (`/<stage>/scan`); `nanopos report` images
 # it at the commanded positions against the true grating. The pillars' edges sit a quarter of
 # a line pitch off the lines (origin), so that no line runs along an edge.
@@ -26,7 +28,7 @@ axes:
       plant: seed000_x
       block_size: 300
       daq: {dac_bits: 16, adc_bits: 16, sensor_noise_std_v: 1.0e-4}
-      reference: {kind: triangle, amplitude_v: 4.0, frequency_hz: 5.0}
+      reference: {kind: triangle, amplitude_v: -4.0, frequency_hz: 5.0}
       scheme: open_loop
       tuning: {k_ff: 1.9575}
   open_y:
@@ -44,7 +46,7 @@ axes:
     rig: &fast_pi2
       sample_rate_hz: 50000
       block_size: 500
-      reference: {kind: triangle, amplitude_v: 0.8, frequency_hz: 5.0}
+      reference: {kind: triangle, amplitude_v: -0.8, frequency_hz: 5.0}
       scheme: pi2
       tuning: {tune_for: seed003_stage}
   pi2_y:

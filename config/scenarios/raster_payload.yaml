@@ -1,5 +1,5 @@
-# A raster scan with a payload change in the middle: the stage of raster.yaml under IRC with
-# integral tracking. At 3.2 s a payload moves the X axis's first mode from 716 Hz to 505 Hz.
+# A raster scan with a payload change in the middle: the stage and scan of raster.yaml under
+# IRC with integral tracking. At 3.2 s a payload moves the X axis's first mode from 716 Hz to 505 Hz.
 # The scan's own drive cannot identify it: in closed loop through the hysteresis the
 # algebraic estimator converged 3 times in 6400 blocks, to 69-590 Hz (docs/raster.md). So the
 # lab, which knows it changed the payload, asks X's POEDM supervisor (seed 001) for an open-loop
@@ -22,7 +22,7 @@ axes:
       plant: seed000_x
       block_size: 30
       daq: {dac_bits: 16, adc_bits: 16, sensor_noise_std_v: 1.0e-4}
-      reference: {kind: triangle, amplitude_v: 4.0, frequency_hz: 5.0}
+      reference: {kind: triangle, amplitude_v: -4.0, frequency_hz: 5.0}
       events: [{time_s: 3.2, first_mode_frequency_hz: 505}]
       scheme: irc
       tuning: {tune_for: seed000_x}

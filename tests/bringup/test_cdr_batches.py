@@ -83,3 +83,18 @@ def test_a_batch_that_does_not_decode_is_named_by_its_message(tmp_path):
     builder.defer("sensor", 1, SENSORS[1][:40])
     with pytest.raises(ValueError, match=r"message 1 \(/x/sensor\) does not decode"):
         recording._finished(builder, "/x", tmp_path / "bag.mcap")
+
+
+def test_a_batch_that_fails_is_read_one_by_one():
+    """A block whose arrays differ in length cannot be laid out as a batch; the reader falls
+    back to the per-message decoder for the axis, as before batches."""
+    odd = msgs.SensorBlock(block=9, first_sample=270, sample_time_s=1 / 30e3, scheme="irc",
+                           reference=[1.0] * 30, actuator_v=[2.0] * 30, sensor_v=[3.0] * 29)
+    odd.header.frame_id = "/x"
+    builder = recording._AxisBuilder("/x")
+    for index, data in enumerate(SENSORS[:3] + [serialization.serialize_message(odd)]):
+        builder.defer("sensor", index, data)
+    axis = recording._finished(builder, "/x", "bag.mcap")
+    assert axis.block_index.tolist() == [0, 1, 2, 9]
+    assert axis.block_samples.tolist() == [30, 30, 30, 29]
+    assert axis.sensor_v[-29:].tolist() == [3.0] * 29

@@ -510,18 +510,26 @@ class _AxisBuilder:
     def defer(self, leaf: str, index: int, data: bytes) -> None:
         self.deferred[leaf].append((index, data))
 
-    def _decode_one_by_one(self, leaf: str) -> None:
+    def _decode_one_by_one(self, leaf: str, topic: str = "", path=None) -> None:
+        """The deferred messages of ``leaf`` decoded on their own, in order; one that does not
+        decode is named with ``topic`` and its place in the file ``path``."""
         deferred, self.deferred[leaf] = self.deferred[leaf], []
         for index, data in deferred:
-            self.add(leaf, _FAST[leaf](data, index))
+            try:
+                record = _FAST[leaf](data, index)
+            except (struct.error, ValueError, IndexError) as err:
+                raise ValueError(f"recording {path}: message {index} ({topic}) does not "
+                                 f"decode: {err}") from None
+            self.add(leaf, record)
 
     def finish(self) -> AxisRecording:
-        """The axis's recording; a ``ValueError`` naming the first message that does not
-        decode (``where(index)``: its place in the file)."""
+        """The axis's recording; ``_BatchError`` if a batch does not decode (``_finished``
+        then decodes its messages one by one)."""
         axis = self.axis
         try:
             if self.deferred["estimate"]:
                 axis.estimates += _estimates_of(self.deferred["estimate"])
+                self.deferred["estimate"] = []
             if self.deferred["sensor"] and not self.blocks:
                 _blocks_of(axis, self.deferred["sensor"])
                 return axis
@@ -547,12 +555,12 @@ class _BatchError(ValueError):
     """A deferred message did not decode; the reader decodes them one by one to name it."""
 
 
-def _by_length(deferred: list) -> dict[int, list]:
-    """Positions in ``deferred`` by message length."""
-    groups: dict[int, list] = {}
-    for position, (_, data) in enumerate(deferred):
-        groups.setdefault(len(data), []).append(position)
-    return groups
+def _by_length(deferred: list) -> list[np.ndarray]:
+    """Positions in ``deferred``, in order, grouped by message length."""
+    lengths = np.fromiter((len(data) for _, data in deferred), np.int64, len(deferred))
+    order = np.argsort(lengths, kind="stable")
+    _, starts = np.unique(lengths[order], return_index=True)
+    return np.split(order, starts[1:])
 
 
 def _read_groups(deferred: list, layout_of, decode_one):
@@ -560,11 +568,12 @@ def _read_groups(deferred: list, layout_of, decode_one):
     first one's layout, as ``(positions, values)``; and the others decoded one by one, as
     ``(position, record)``."""
     batches, singles = [], []
-    for positions in _by_length(deferred).values():
-        batch = read_batch([deferred[p][1] for p in positions], layout_of)
-        batches.append((np.asarray(positions)[batch.rows], batch.values))
-        left = np.setdiff1d(np.arange(len(positions)), batch.rows, assume_unique=True)
-        singles += [(positions[i], decode_one(*deferred[positions[i]][::-1])) for i in left]
+    for positions in _by_length(deferred):
+        batch = read_batch([deferred[p][1] for p in positions.tolist()], layout_of)
+        batches.append((positions[batch.rows], batch.values))
+        left = np.setdiff1d(np.arange(positions.size), batch.rows, assume_unique=True)
+        singles += [(int(positions[i]), decode_one(*deferred[positions[i]][::-1]))
+                    for i in left]
     return batches, singles
 
 
@@ -722,20 +731,14 @@ def _read(reader: BagReader, fast: bool) -> Recording:
 
 
 def _finished(builder: _AxisBuilder, namespace: str, path) -> AxisRecording:
-    """``builder.finish()``; if a deferred message does not decode, the first that does not,
-    named with its topic and place in the file."""
+    """``builder.finish()``; if a batch does not decode, its messages one by one, the first
+    that does not named with its topic and place in the file."""
     try:
         return builder.finish()
     except _BatchError:
-        for leaf, deferred in builder.deferred.items():
-            topic = f"{namespace.rstrip('/')}/{leaf}"
-            for index, data in deferred:
-                try:
-                    _FAST[leaf](data, index)
-                except (struct.error, ValueError, IndexError) as err:
-                    raise ValueError(f"recording {path}: message {index} ({topic}) does not "
-                                     f"decode: {err}") from None
-        raise
+        for leaf in builder.deferred:
+            builder._decode_one_by_one(leaf, f"{namespace.rstrip('/')}/{leaf}", path)
+        return builder.finish()
 
 
 def _scan_decoder(channel: RecordedChannel, fast: bool, reader: BagReader):
