@@ -28,8 +28,8 @@ from matplotlib.patches import Rectangle
 from nanopos_plant.topography import Grating, scan_image, true_image
 
 __all__ = ["RasterScan", "RasterRun", "RasterImages", "RasterMetrics", "trace_mask",
-           "raster_images", "image_rms_error", "position_rms_error", "raster_metrics",
-           "profile_row", "plot_raster_run", "plot_raster_comparison"]
+           "raster_images", "image_rms_error", "position_rms_error", "image_row",
+           "raster_metrics", "profile_row", "plot_raster_run", "plot_raster_comparison"]
 
 _DPI = 110
 _IMAGE_MAP = "afmhot"
@@ -128,14 +128,18 @@ def position_rms_error(true, commanded, mask=None) -> float:
     return float(np.sqrt(np.mean(error**2))) if error.size else math.nan
 
 
+def image_row(y_commanded, scan: RasterScan) -> np.ndarray:
+    """The image row (from 0, as a float: it may fall outside) each commanded ``y`` is in."""
+    y = np.asarray(y_commanded, float)
+    return np.floor((y - scan.extent[2]) / (scan.extent[3] - scan.extent[2]) * scan.pixels[1])
+
+
 def _in_rows(y_commanded, scan: RasterScan, rows: slice | None) -> np.ndarray:
     """True on the samples whose commanded ``y`` falls in the image rows ``rows``."""
-    y = np.asarray(y_commanded, float)
     if rows is None:
-        return np.ones(y.shape, bool)
-    n_y = scan.pixels[1]
-    index = np.floor((y - scan.extent[2]) / (scan.extent[3] - scan.extent[2]) * n_y)
-    start, stop, _ = rows.indices(n_y)
+        return np.ones(np.shape(y_commanded), bool)
+    index = image_row(y_commanded, scan)
+    start, stop, _ = rows.indices(scan.pixels[1])
     return (index >= start) & (index < stop)
 
 
@@ -243,10 +247,12 @@ def _metrics_line(metrics: RasterMetrics, unit: str) -> str:
             f"x RMS {metrics.x_rms_error:.3g} {unit}, y RMS {metrics.y_rms_error:.3g} {unit}")
 
 
-def plot_raster_run(run: RasterRun, scan: RasterScan, title: str | None = None) -> Figure:
+def plot_raster_run(run: RasterRun, scan: RasterScan, title: str | None = None,
+                    images: RasterImages | None = None) -> Figure:
     """One run: the reconstructed image (true pillars outlined) against the true one, the
-    fast axis's position-error map and the line profile of a pillar row."""
-    images = raster_images(run, scan)
+    fast axis's position-error map and the line profile of a pillar row (``images``: the
+    run's ``raster_images``, if made already)."""
+    images = raster_images(run, scan) if images is None else images
     metrics = raster_metrics(run, scan, images=images)
     row = profile_row(images.true)
     fig, axes = _figure(2, 2, 11.0, 9.5,

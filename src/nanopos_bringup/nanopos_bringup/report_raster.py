@@ -20,10 +20,13 @@ from nanopos_plant.topography import Grating
 
 from .plots import save_figure
 from .raster_figures import (
+    RasterImages,
     RasterRun,
     RasterScan,
+    image_row,
     plot_raster_comparison,
     plot_raster_run,
+    raster_images,
     raster_metrics,
     trace_mask,
 )
@@ -48,8 +51,8 @@ class ScanPhase:
 
 @dataclasses.dataclass(frozen=True)
 class StageScan:
-    """One stage's scan, ready to image: its geometry, its samples, its metrics, and the
-    metrics before and after a plant change (``scan_phases``)."""
+    """One stage's scan, ready to image: its geometry, its samples, its images and metrics,
+    and the metrics before and after a plant change (``scan_phases``)."""
 
     namespace: str
     scan: RasterScan
@@ -57,6 +60,7 @@ class StageScan:
     image_rms_error: float
     x_rms_error: float
     y_rms_error: float
+    images: RasterImages
     phases: tuple[ScanPhase, ...] = ()
 
 
@@ -76,11 +80,12 @@ def _settled_s(axes, change_s: float) -> tuple[float, str]:
     return last, what
 
 
-def scan_phases(run: RasterRun, scan: RasterScan, axes, first_sample: int) -> tuple:
+def scan_phases(run: RasterRun, scan: RasterScan, axes, first_sample: int,
+                images: RasterImages | None = None) -> tuple:
     """The image's metrics over the rows scanned wholly before the stage's first plant change
     (a payload: a ``truth`` message after the start) and wholly after the loop settled again
     (``_settled_s``); none when the plant never changed. Rows follow the slow axis's
-    commanded position."""
+    commanded position. ``images``: the run's ``raster_images``, if made already."""
     changes = [t.time_s for axis in axes for t in axis.truth if t.first_sample > 0]
     if not changes:
         return ()
@@ -92,8 +97,7 @@ def scan_phases(run: RasterRun, scan: RasterScan, axes, first_sample: int) -> tu
     def row_at(time_s: float) -> int:
         at = min(max(int(round(time_s / sample_time_s)) - first_sample, 0),
                  run.y_commanded.size - 1)
-        y = run.y_commanded[at]
-        return int(np.floor((y - scan.extent[2]) / (scan.extent[3] - scan.extent[2]) * n_rows))
+        return int(image_row(run.y_commanded[at], scan))
 
     phases = []
     for label, rows in ((f"before the change at {change_s:g} s", slice(0, row_at(change_s))),
@@ -101,7 +105,8 @@ def scan_phases(run: RasterRun, scan: RasterScan, axes, first_sample: int) -> tu
                          slice(row_at(settled_s) + 1, n_rows))):
         start, stop, _ = rows.indices(n_rows)
         if stop > start:
-            metrics = raster_metrics(run, scan, rows)
+            images = raster_images(run, scan) if images is None else images
+            metrics = raster_metrics(run, scan, rows, images)
             phases.append(ScanPhase(f"{label} (rows {start}-{stop - 1})", rows,
                                     metrics.image_rms_error, metrics.x_rms_error,
                                     metrics.y_rms_error))
@@ -152,12 +157,13 @@ def stage_scans(recording: Recording, params: dict) -> list[StageScan]:
         run = RasterRun(namespace.strip("/"), x_cmd, y_cmd, np.nan_to_num(scanned.position[0]),
                         np.nan_to_num(scanned.position[1]), np.nan_to_num(scanned.height),
                         trace_mask(x_cmd) & recorded)
-        metrics = raster_metrics(run, scan)
+        images = raster_images(run, scan)
+        metrics = raster_metrics(run, scan, images=images)
         out.append(StageScan(namespace, scan, run, metrics.image_rms_error,
-                             metrics.x_rms_error, metrics.y_rms_error,
+                             metrics.x_rms_error, metrics.y_rms_error, images,
                              scan_phases(run, scan, [recording.axes[a] for a in scanned.axes
                                                      if a in recording.axes],
-                                         scanned.first_sample)))
+                                         scanned.first_sample, images)))
     return out
 
 
@@ -169,8 +175,8 @@ def raster_figures_of(scans: list[StageScan], out: pathlib.Path, say) -> dict:
     for item in scans:
         name = f"{item.namespace.strip('/')}_raster"
         path = out / f"{name}.png"
-        save_figure(plot_raster_run(item.run, item.scan, title=f"{item.namespace}: raster scan"),
-                    path)
+        save_figure(plot_raster_run(item.run, item.scan, f"{item.namespace}: raster scan",
+                                    item.images), path)
         figures[name] = path
         say(f"report: wrote {path}")
     groups: dict = {}
