@@ -115,7 +115,10 @@ class Recorder(Node):
             message_class(type_name), topic, on_message, qos, raw=True)
 
     def _note_rig_counts(self, data: bytes):
-        """The blocks a rig reports published, from its diagnostics."""
+        """The blocks a rig reports published, from its diagnostics (an axis's estimator and
+        controller share the topic: theirs are not decoded)."""
+        if b"/rig\x00" not in data:
+            return
         for status in deserialize_message(data, DiagnosticArray).status:
             if status.name.endswith("/rig"):
                 values = {kv.key: kv.value for kv in status.values}

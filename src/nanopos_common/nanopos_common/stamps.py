@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from builtin_interfaces.msg import Time
 
-__all__ = ["stamp", "stamp_from_ns", "seconds"]
+__all__ = ["stamp", "stamp_from_ns", "set_stamp", "seconds"]
 
 
 def stamp_from_ns(time_ns: int) -> Time:
@@ -15,6 +15,13 @@ def stamp_from_ns(time_ns: int) -> Time:
 def stamp(time_s: float) -> Time:
     """``time_s`` seconds (>= 0), rounded to the nanosecond, as a stamp."""
     return stamp_from_ns(int(round(time_s * 1e9)))
+
+
+def set_stamp(time_stamp: Time, time_s: float) -> None:
+    """Write ``time_s`` seconds (>= 0), rounded as ``stamp`` rounds them, into ``time_stamp``
+    (a message kept and published again: no new ``Time`` per message)."""
+    time_ns = int(round(time_s * 1e9))
+    time_stamp.sec, time_stamp.nanosec = divmod(time_ns, 1_000_000_000)
 
 
 def seconds(time_stamp) -> float:

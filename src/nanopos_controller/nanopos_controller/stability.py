@@ -124,7 +124,10 @@ def _modal_form(a, b, c, d):
     if a.shape[0] == 0:
         return np.zeros(0, dtype=complex), np.zeros(0, dtype=complex), complex(d)
     poles, vectors = np.linalg.eig(a)
-    if not np.linalg.cond(vectors) < _MAX_EIGENVECTOR_CONDITION:
+    singular_values = np.linalg.svd(vectors, compute_uv=False)    # np.linalg.cond's 2-norm
+    with np.errstate(divide="ignore", invalid="ignore"):
+        condition = singular_values[0] / singular_values[-1]
+    if not condition < _MAX_EIGENVECTOR_CONDITION:
         return None
     residues = np.ascontiguousarray((c @ vectors) * np.linalg.solve(vectors, b.astype(complex)))
     return np.ascontiguousarray(poles, dtype=complex), residues, complex(d)
@@ -190,19 +193,49 @@ def warm_up() -> None:
     form = (np.zeros(1, dtype=complex), np.ones(1, dtype=complex), 0j)
     _modal_return_difference(np.ones(2), *form, *form)
     _golden_minimum(0.5, 1.0, 1e-3, *form, *form)
+    _frequency_grid(np.array([0.5 + 0.5j]))
 
 
 def _frequency_grid(poles: np.ndarray) -> np.ndarray:
     """A log grid over ``(0, pi]`` refined around every lightly damped pole's angle."""
-    pieces = [_BASE_GRID]
-    offsets = _POLE_GRID_OFFSETS
+    return _grid_around(np.ascontiguousarray(poles, dtype=complex), _BASE_GRID,
+                        _POLE_GRID_OFFSETS)
+
+
+@jit
+def _grid_around(poles, base, offsets):
+    """The sorted distinct points of ``base`` (sorted) and, for each pole at an angle in
+    ``(0, pi)``, of ``angle + width * offsets`` (``width`` the pole's decay per sample), within
+    ``(0, pi]``: the poles' points sorted together, then merged into the base's."""
+    refined = np.empty(poles.size * offsets.size)
+    n = 0
     for pole in poles:
         angle = abs(np.angle(pole))
         if 0.0 < angle < np.pi and abs(pole) > 0.0:
             width = max(-math.log(abs(pole)), 1e-9)
-            pieces.append(angle + width * offsets)
-    theta = np.concatenate(pieces)
-    return np.unique(theta[(theta > 0.0) & (theta <= np.pi)])
+            refined[n:n + offsets.size] = angle + width * offsets
+            n += offsets.size
+    refined = np.sort(refined[:n])
+    return _merge_distinct(base[(base > 0.0) & (base <= np.pi)],
+                           refined[(refined > 0.0) & (refined <= np.pi)])
+
+
+@jit
+def _merge_distinct(left, right):
+    """The sorted distinct values of two sorted arrays."""
+    out = np.empty(left.size + right.size)
+    i = j = n = 0
+    while i < left.size or j < right.size:
+        if j == right.size or (i < left.size and left[i] <= right[j]):
+            value = left[i]
+            i += 1
+        else:
+            value = right[j]
+            j += 1
+        if n == 0 or value != out[n - 1]:
+            out[n] = value
+            n += 1
+    return out[:n]
 
 
 @dataclasses.dataclass(frozen=True)

@@ -37,6 +37,8 @@ class Supervisor(Node):
         settings, self.wait_for_estimate = supervisor_settings(values)
         self.poedm = Poedm(settings)
         self.mode_pub = self.create_publisher(SupervisorMode, "mode", LATCHED)
+        self.mode_msg = SupervisorMode()
+        self.mode_msg.header.frame_id = self.get_namespace()
         self.create_subscription(SensorBlock, "sensor", self._on_block, BLOCKS)
         self.create_subscription(ParameterEstimate, "estimate", self._on_estimate, EVENTS)
         self.blocks: dict[int, SensorBlock] = {}
@@ -76,13 +78,12 @@ class Supervisor(Node):
                                                 estimate.method))
             end_s = (block.first_sample + len(block.sensor_v)) * block.sample_time_s
             decision = self.poedm.decide(end_s)
-            msg = SupervisorMode(block=block.block, mode=decision.mode,
-                                 closed_loop_observer=decision.closed_loop_observer,
-                                 open_loop_observer=decision.open_loop_observer,
-                                 identification_std_v=decision.identification_std_v,
-                                 reason=decision.reason)
+            msg = self.mode_msg    # one message, refilled: publish() has serialised the last
+            msg.block, msg.mode, msg.reason = block.block, decision.mode, decision.reason
+            msg.closed_loop_observer = decision.closed_loop_observer
+            msg.open_loop_observer = decision.open_loop_observer
+            msg.identification_std_v = decision.identification_std_v
             msg.header.stamp = estimate.header.stamp if estimate is not None else block.header.stamp
-            msg.header.frame_id = self.get_namespace()
             self.mode_pub.publish(msg)
             if decision.reason:
                 self.get_logger().info(f"block {block.block}: {decision.reason}")

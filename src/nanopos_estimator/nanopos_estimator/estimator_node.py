@@ -20,7 +20,7 @@ from nanopos_common.entry import run_node
 from nanopos_common.matching import serve_endpoints_matched
 from nanopos_common.params import declare_schema, parameter_values
 from nanopos_common.qos import BLOCKS, DEFAULT, EVENTS
-from nanopos_common.stamps import stamp
+from nanopos_common.stamps import set_stamp, stamp
 from nanopos_interfaces.msg import ParameterEstimate, SensorBlock
 
 from .block_answers import BlockEstimator
@@ -48,7 +48,9 @@ class Estimator(Node):
         self.create_subscription(SensorBlock, "sensor", self._on_block, BLOCKS)
         self.create_service(Trigger, "~/reset", self._on_reset)
         serve_endpoints_matched(self)
-        self.last_stamp, self.last_answer = Time(), None
+        self.last_answer = None
+        self.estimate_msg = ParameterEstimate()
+        self.estimate_msg.header.frame_id = self.namespace = self.get_namespace()
 
     def _on_parameters_set(self, _parameters):
         method, settings = estimator_settings(parameter_values(self, ESTIMATOR_PARAMETERS))
@@ -63,25 +65,24 @@ class Estimator(Node):
     def _on_block(self, msg: SensorBlock):
         answer = self.blocks.answer(msg.block, msg.first_sample, msg.sample_time_s, msg.mode,
                                     msg.actuator_v, msg.sensor_v)
-        out = ParameterEstimate(block=answer.block, mode=answer.mode, method=self.blocks.method,
-                                converged=answer.converged, omega_n_rad_s=answer.omega_n_rad_s,
-                                sigma=answer.sigma, zeta=answer.zeta,
-                                convergence_ratio=answer.convergence_ratio,
-                                operation_time_s=answer.operation_time_s,
-                                restarts=answer.restarts,
-                                forgetting_factor=answer.forgetting_factor,
-                                reason=answer.reason)
-        out.header.stamp = stamp(answer.end_time_s)
-        out.header.frame_id = self.get_namespace()
+        out = self.estimate_msg     # one message, refilled: publish() has serialised the last
+        out.block, out.mode, out.method = answer.block, answer.mode, self.blocks.method
+        out.converged, out.omega_n_rad_s = answer.converged, answer.omega_n_rad_s
+        out.sigma, out.zeta = answer.sigma, answer.zeta
+        out.convergence_ratio = answer.convergence_ratio
+        out.operation_time_s, out.restarts = answer.operation_time_s, answer.restarts
+        out.forgetting_factor, out.reason = answer.forgetting_factor, answer.reason
+        set_stamp(out.header.stamp, answer.end_time_s)
         self.estimate_pub.publish(out)
-        self.last_stamp, self.last_answer = out.header.stamp, answer
+        self.last_answer = answer
         if self.blocks.counts["blocks"] % 100 == 0 or answer.gap:
             self._publish_diagnostics()
 
     def _publish_diagnostics(self):
         answer = self.last_answer
         self.diagnostics_pub.publish(diagnostic_array(
-            self.last_stamp, f"{self.get_namespace().rstrip('/')}/estimator",
+            stamp(answer.end_time_s) if answer else Time(),
+            f"{self.namespace.rstrip('/')}/estimator",
             {**self.blocks.counts, "estimates_published": self.blocks.counts["blocks"],
              "restarts": answer.restarts if answer else 0,
              "last_reason": answer.reason if answer else ""}))

@@ -44,7 +44,7 @@ from nanopos_common.entry import StartupError, make_executor, run_node, stop_req
 from nanopos_common.matching import SERVICE, node_fqn, publishers_unmatched, subscriptions_unmatched
 from nanopos_common.params import declare_schema
 from nanopos_common.qos import BLOCKS, DEFAULT, EVENTS, LATCHED
-from nanopos_common.stamps import stamp
+from nanopos_common.stamps import set_stamp, stamp
 from nanopos_controller.laws import get_law
 from nanopos_interfaces.msg import (
     BlockScalars,
@@ -90,6 +90,16 @@ def _doubles(values: np.ndarray) -> array.array:
     return out
 
 
+def _refill(msg, field: str, values: np.ndarray) -> None:
+    """Write ``values`` into the kept message's float64[] ``field``: in place when the length
+    is unchanged (no array built per block)."""
+    current = getattr(msg, field)
+    if len(current) == len(values):
+        np.frombuffer(current, dtype=np.float64)[:] = values
+    else:
+        setattr(msg, field, _doubles(values))
+
+
 class _Axis:
     """One axis of the rig's stage on the graph: its topics, its lockstep barrier, its counts."""
 
@@ -101,6 +111,7 @@ class _Axis:
         self.scalars_pub = rig.create_publisher(BlockScalars, prefix + "scalars", BLOCKS)
         self.diagnostics_pub = rig.create_publisher(DiagnosticArray, prefix + "diagnostics",
                                                     DEFAULT)
+        self.sensor_msg = SensorBlock()     # refilled for each block (``_publish_block``)
         self.barrier = LockstepBarrier()
         self.counts = {"blocks_published": 0, "clock_published": 0, "scalars_published": 0,
                        "tunings_applied": 0, "tunings_refused": 0, "mode_changes": 0,
@@ -392,11 +403,13 @@ class Rig(Node):
         """Truth changes, then the block (what the peers answer)."""
         for change in block.plant_changes:
             self._publish_truth(axis, change)
-        msg = SensorBlock(block=block.index, first_sample=block.first_sample,
-                          sample_time_s=self.loop.sample_time_s, mode=block.mode,
-                          scheme=block.scheme, reference=_doubles(block.reference),
-                          actuator_v=_doubles(block.actuator_v), sensor_v=_doubles(block.sensor_v))
-        msg.header.stamp = stamp(block.first_sample * self.loop.sample_time_s)
+        msg = axis.sensor_msg    # publish() has serialised the previous block
+        msg.block, msg.first_sample, msg.mode = block.index, block.first_sample, block.mode
+        msg.sample_time_s, msg.scheme = self.loop.sample_time_s, block.scheme
+        _refill(msg, "reference", block.reference)
+        _refill(msg, "actuator_v", block.actuator_v)
+        _refill(msg, "sensor_v", block.sensor_v)
+        set_stamp(msg.header.stamp, block.first_sample * self.loop.sample_time_s)
         axis.sensor_pub.publish(msg)
         axis.counts["blocks_published"] += 1
 
