@@ -18,9 +18,12 @@ size to two readers (the estimator's typed subscription and the recorder's raw o
 ``scalars`` and ``ControllerTuning`` (to the rig and the recorder) as often per block as the
 long run recorded them, each block waited for in lockstep as the rig does. Its CPU per block is
 what any rclpy graph with this traffic costs; the ratio of the graph's to it says how much the
-nanopos code adds. ``--supervisor`` adds a POEDM supervisor to the scenario and a
-``SupervisorMode`` answer per block to the floor. The machine and its load are printed; tests
-never assert these figures (docs/performance.md).
+nanopos code adds. Like the graph's nodes, the floor refills one message per topic rather than
+building one per block. It is measured between each pair's two launches (the least of three
+runs) and the ratio is taken pair by pair, since the machine's speed drifts between pairs.
+``--supervisor`` adds a POEDM supervisor to the scenario and a ``SupervisorMode`` answer per
+block to the floor. The machine and its load are printed; tests never assert these figures
+(docs/performance.md).
 """
 from __future__ import annotations
 
@@ -46,6 +49,7 @@ TARGET_RTF = 2.0
 TARGET_RTF_SUPERVISOR = 1.5
 TARGET_FLOOR_RATIO = 1.3
 POLL_S = 0.05
+FLOOR_RUNS = 3
 
 
 def scenario_file(folder: pathlib.Path, supervisor: bool) -> pathlib.Path:
@@ -140,8 +144,10 @@ def rclpy_floor(n_blocks: int, per_block: dict, block_size: int, supervisor: boo
         if not state["waiting"] and not state["future"].done():
             state["future"].set_result(True)
 
+    answer = ParameterEstimate(method="algebraic", converged=False)
+
     def on_sensor(msg):
-        answer = ParameterEstimate(block=msg.block, method="algebraic", converged=False)
+        answer.block = msg.block
         answer.header.stamp = msg.header.stamp
         estimate_pub.publish(answer)
 
@@ -155,8 +161,11 @@ def rclpy_floor(n_blocks: int, per_block: dict, block_size: int, supervisor: boo
             state["waiting"].add("controller")
             tuning_pub.publish(tuning)
 
+    mode = SupervisorMode()
+
     def on_supervisor_block(msg):
-        mode_pub.publish(SupervisorMode(block=msg.block))
+        mode.block = msg.block
+        mode_pub.publish(mode)
 
     def ignore(_msg):
         pass
@@ -177,6 +186,8 @@ def rclpy_floor(n_blocks: int, per_block: dict, block_size: int, supervisor: boo
         qos = {"/x/estimate": EVENTS, "/x/tuning": LATCHED, "/x/mode": LATCHED}.get(topic, BLOCKS)
         recorder.create_subscription(kind, topic, ignore, qos, raw=True)
     samples = array.array("d", np.zeros(block_size).tobytes())
+    block = SensorBlock(sample_time_s=1 / 30000, scheme="irc", reference=samples,
+                        actuator_v=samples, sensor_v=samples)
     clock_every = 1.0 / per_block.get("/clock", 1.0)
     scalars_every = 1.0 / per_block.get("/x/scalars", 1.0)
     time.sleep(0.5)
@@ -186,9 +197,7 @@ def rclpy_floor(n_blocks: int, per_block: dict, block_size: int, supervisor: boo
     for k in range(n_blocks):
         state["future"] = Future()
         state["waiting"] = {"estimator"} | ({"supervisor"} if supervisor else set())
-        block = SensorBlock(block=k, first_sample=k * block_size, sample_time_s=1 / 30000,
-                            scheme="irc", reference=samples, actuator_v=samples,
-                            sensor_v=samples)
+        block.block, block.first_sample = k, k * block_size
         sensor_pub.publish(block)
         if (k + 1) % max(1, round(clock_every)) == 0:
             clock_pub.publish(Clock(clock=block.header.stamp))
@@ -209,11 +218,11 @@ def main() -> int:
     parser.add_argument("--short", type=float, default=1.0, help="simulated s of the short run")
     parser.add_argument("--supervisor", action="store_true", help="add a POEDM supervisor")
     parser.add_argument("--processes", action="store_true", help="a process per node")
-    parser.add_argument("--floor-blocks", type=int, default=5000)
+    parser.add_argument("--floor-blocks", type=int, default=3000)
     parser.add_argument("--domain-id", type=int, default=171)
     args = parser.parse_args()
     print(f"machine: {machine()}; {load()}")
-    rtfs, cpus = [], []
+    rtfs, cpus, floors, ratios = [], [], [], []
     with tempfile.TemporaryDirectory(prefix="nanopos-bench-") as tmp:
         folder = pathlib.Path(tmp)
         scenario = scenario_file(folder, args.supervisor)
@@ -221,29 +230,35 @@ def main() -> int:
         for i in range(args.repeats):
             long_wall, long_cpu = timed_launch(scenario, args.long, folder / f"long{i}",
                                                args.processes, args.domain_id)
+            per_block = traffic(folder / f"long{i}")
+            # the floor between the pair's two launches: the machine's speed drifts between
+            # pairs (2x here), so each pair has its own, the least of FLOOR_RUNS (a floor)
+            floor_us = 1e6 * min(rclpy_floor(args.floor_blocks, per_block, 30, args.supervisor)
+                                 for _ in range(FLOOR_RUNS))
             short_wall, short_cpu = timed_launch(scenario, args.short, folder / f"short{i}",
                                                  args.processes, args.domain_id)
-            blocks = traffic(folder / f"long{i}")["blocks"] - traffic(folder / f"short{i}")[
-                "blocks"]
+            blocks = per_block["blocks"] - traffic(folder / f"short{i}")["blocks"]
             rtf = (args.long - args.short) / (long_wall - short_wall)
             cpu_us = 1e6 * (long_cpu - short_cpu) / blocks
             rtfs.append(rtf)
             cpus.append(cpu_us)
-            per_block = traffic(folder / f"long{i}")
+            floors.append(floor_us)
+            ratios.append(cpu_us / floor_us)
             print(f"  pair {i + 1}: {args.long:g} s in {long_wall:.2f} s wall, {args.short:g} s "
-                  f"in {short_wall:.2f} s: RTF {rtf:.2f}, {cpu_us:.0f} us CPU a block")
-        floor_us = 1e6 * rclpy_floor(args.floor_blocks, per_block, 30, args.supervisor)
+                  f"in {short_wall:.2f} s: RTF {rtf:.2f}, {cpu_us:.0f} us CPU a block, "
+                  f"floor {floor_us:.0f} us, ratio {cpu_us / floor_us:.2f}")
     graph = "processes" if args.processes else "composed"
     target = TARGET_RTF_SUPERVISOR if args.supervisor else TARGET_RTF
-    rtf, cpu_us = statistics.median(rtfs), statistics.median(cpus)
+    rtf, ratio = statistics.median(rtfs), statistics.median(ratios)
     print("traffic per block: " + ", ".join(f"{t} {n:.3f}" for t, n in per_block.items()
                                               if t != "blocks"))
     print(f"default{' + supervisor' if args.supervisor else ''}, {graph}, recorded, 1 ms blocks:")
     print(f"  real-time factor from outside: median {rtf:.2f} (min {min(rtfs):.2f}, max "
           f"{max(rtfs):.2f}); target >= {target:g}: {'met' if rtf >= target else 'NOT met'}")
-    print(f"  CPU a block: graph {cpu_us:.0f} us, rclpy floor {floor_us:.0f} us, ratio "
-          f"{cpu_us / floor_us:.2f}; target <= {TARGET_FLOOR_RATIO:g}: "
-          f"{'met' if cpu_us / floor_us <= TARGET_FLOOR_RATIO else 'NOT met'}")
+    print(f"  CPU a block: graph {statistics.median(cpus):.0f} us, rclpy floor "
+          f"{statistics.median(floors):.0f} us (medians); ratio pair by pair, median {ratio:.2f} "
+          f"(min {min(ratios):.2f}, max {max(ratios):.2f}); target <= {TARGET_FLOOR_RATIO:g}: "
+          f"{'met' if ratio <= TARGET_FLOOR_RATIO else 'NOT met'}")
     print(f"  {load()}")
     return 0
 

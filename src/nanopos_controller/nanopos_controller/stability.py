@@ -103,14 +103,54 @@ _MAX_EIGENVECTOR_CONDITION = 1e8  # above it the modal form loses digits: solve 
 
 
 def _frequency_response(a, b, c, d, theta):
-    """``c (e^{j theta} I - a)^{-1} b + d`` for each ``theta`` (``b`` a column)."""
-    n = a.shape[0]
-    if n == 0:
+    """``c (e^{j theta} I - a)^{-1} b + d`` for each ``theta`` (``b`` a column): the loop's
+    response where ``a`` has no modal form."""
+    a = np.asarray(a, dtype=float)
+    if a.shape[0] == 0:
         return np.full(theta.shape, complex(d))
-    z = np.exp(1j * theta)
-    pencil = z[:, None, None] * np.eye(n) - a
-    x = np.linalg.solve(pencil, np.broadcast_to(b.astype(complex), (theta.size, n))[..., None])
-    return x[..., 0] @ c + d
+    return _solved_response(a, np.asarray(b, dtype=float), np.asarray(c, dtype=float),
+                            complex(d), np.asarray(theta, dtype=float))
+
+
+@jit
+def _solved_response(a, b, c, d, theta):
+    """``c (z I - a)^{-1} b + d`` at ``z = e^{j theta}``, one Gaussian elimination with
+    partial pivoting per frequency; compiled (a batched LAPACK solve of the ~4500 frequencies
+    took 10 times as long, docs/performance.md)."""
+    n = a.shape[0]
+    out = np.empty(theta.size, dtype=np.complex128)
+    m = np.empty((n, n), dtype=np.complex128)
+    x = np.empty(n, dtype=np.complex128)
+    for k in range(theta.size):
+        z = complex(math.cos(theta[k]), math.sin(theta[k]))
+        for i in range(n):
+            for j in range(n):
+                m[i, j] = -a[i, j]
+            m[i, i] += z
+            x[i] = b[i]
+        for col in range(n):
+            pivot_row, largest = col, abs(m[col, col])
+            for row in range(col + 1, n):
+                if abs(m[row, col]) > largest:
+                    pivot_row, largest = row, abs(m[row, col])
+            if pivot_row != col:
+                for j in range(n):
+                    m[col, j], m[pivot_row, j] = m[pivot_row, j], m[col, j]
+                x[col], x[pivot_row] = x[pivot_row], x[col]
+            for row in range(col + 1, n):
+                factor = m[row, col] / m[col, col]
+                for j in range(col + 1, n):
+                    m[row, j] -= factor * m[col, j]
+                x[row] -= factor * x[col]
+        total = d
+        for i in range(n - 1, -1, -1):
+            value = x[i]
+            for j in range(i + 1, n):
+                value -= m[i, j] * x[j]
+            x[i] = value / m[i, i]
+            total += c[i] * x[i]
+        out[k] = total
+    return out
 
 
 def _modal_form(a, b, c, d):
@@ -194,6 +234,7 @@ def warm_up() -> None:
     _modal_return_difference(np.ones(2), *form, *form)
     _golden_minimum(0.5, 1.0, 1e-3, *form, *form)
     _frequency_grid(np.array([0.5 + 0.5j]))
+    _frequency_response(np.eye(2) * 0.5, np.ones(2), np.ones(2), 0.0, np.ones(2))
 
 
 def _frequency_grid(poles: np.ndarray) -> np.ndarray:
