@@ -183,3 +183,40 @@ def test_prediction_is_the_rig_loop():
         predicted[k] = u
     np.testing.assert_allclose(block.actuator_v, predicted, rtol=1e-9, atol=1e-12)
 
+
+
+def _reference_grid(poles):
+    """The frequency grid as first written: every piece concatenated, ``np.unique``."""
+    pieces = [stability._BASE_GRID]
+    for pole in poles:
+        angle = abs(np.angle(pole))
+        if 0.0 < angle < np.pi and abs(pole) > 0.0:
+            pieces.append(angle + max(-math.log(abs(pole)), 1e-9) * stability._POLE_GRID_OFFSETS)
+    theta = np.concatenate(pieces)
+    return np.unique(theta[(theta > 0.0) & (theta <= np.pi)])
+
+
+@pytest.mark.parametrize("poles", [
+    np.array([0.99 * np.exp(1j * a) for a in np.linspace(0.05, 2.5, 8)] + [0.9, -0.5, 0.0]),
+    np.array([np.exp(0.3j), np.exp(0.3j), 1.0 + 0j]),        # repeated, on the unit circle
+    np.zeros(0, dtype=complex),
+])
+def test_compiled_grid_is_the_unique_of_its_pieces(poles):
+    np.testing.assert_array_equal(stability._frequency_grid(poles), _reference_grid(poles))
+
+
+@pytest.mark.parametrize("scheme", ["ppf", "anf"])
+def test_response_without_a_modal_form_is_the_solved_one(scheme):
+    """PPF's and the adaptive notch's laws have delay states (no modal form): their response
+    is solved per frequency, and equals a direct solve of ``(zI - A) x = b``."""
+    from nanopos_controller.retune import RigContext, tuning_for
+    params = tuning_for(scheme, X_MODE.omega_n_rad_s, X_MODE.zeta, X_MODE.sigma,
+                        RigContext(sample_time_s=SAMPLE_TIME_S))
+    a_c, b_c, c_c, d_c = stability.CONTROLLER_MODELS[scheme](params, SAMPLE_TIME_S)
+    assert stability._modal_form(a_c, b_c[:, 1], c_c, d_c[1])[1] is None
+    theta = np.pi * np.logspace(-4, 0, 200)
+    direct = np.array([c_c @ np.linalg.solve(np.exp(1j * t) * np.eye(a_c.shape[0]) - a_c,
+                                             b_c[:, 1].astype(complex)) + d_c[1]
+                       for t in theta])
+    np.testing.assert_allclose(stability._frequency_response(a_c, b_c[:, 1], c_c, d_c[1], theta),
+                               direct, rtol=1e-9)

@@ -16,7 +16,7 @@ node = rclpy.create_node("listener")
 seen = []
 node.create_subscription(DiagnosticArray, "/x/diagnostics", seen.append, 100)
 import time
-end = time.monotonic() + 25
+end = time.monotonic() + 85    # the rig's start-up may include compiling its loop (cold cache)
 while time.monotonic() < end and not any(
         kv.key == "finished" and kv.value == "true" for m in seen for kv in m.status[0].values):
     rclpy.spin_once(node, timeout_sec=0.1)

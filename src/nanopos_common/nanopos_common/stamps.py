@@ -12,16 +12,19 @@ def stamp_from_ns(time_ns: int) -> Time:
     return Time(sec=time_ns // 1_000_000_000, nanosec=time_ns % 1_000_000_000)
 
 
+def _nanoseconds(time_s: float) -> int:
+    return int(round(time_s * 1e9))
+
+
 def stamp(time_s: float) -> Time:
     """``time_s`` seconds (>= 0), rounded to the nanosecond, as a stamp."""
-    return stamp_from_ns(int(round(time_s * 1e9)))
+    return stamp_from_ns(_nanoseconds(time_s))
 
 
 def set_stamp(time_stamp: Time, time_s: float) -> None:
     """Write ``time_s`` seconds (>= 0), rounded as ``stamp`` rounds them, into ``time_stamp``
     (a message kept and published again: no new ``Time`` per message)."""
-    time_ns = int(round(time_s * 1e9))
-    time_stamp.sec, time_stamp.nanosec = divmod(time_ns, 1_000_000_000)
+    time_stamp.sec, time_stamp.nanosec = divmod(_nanoseconds(time_s), 1_000_000_000)
 
 
 def seconds(time_stamp) -> float:

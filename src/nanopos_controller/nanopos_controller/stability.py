@@ -115,8 +115,8 @@ def _frequency_response(a, b, c, d, theta):
 @jit
 def _solved_response(a, b, c, d, theta):
     """``c (z I - a)^{-1} b + d`` at ``z = e^{j theta}``, one Gaussian elimination with
-    partial pivoting per frequency; compiled (a batched LAPACK solve of the ~4500 frequencies
-    took 10 times as long, docs/performance.md)."""
+    partial pivoting per frequency; compiled (a quarter of the time of one batched LAPACK
+    solve over the grid for PPF's 6-state law, docs/performance.md)."""
     n = a.shape[0]
     out = np.empty(theta.size, dtype=np.complex128)
     m = np.empty((n, n), dtype=np.complex128)
@@ -154,23 +154,28 @@ def _solved_response(a, b, c, d, theta):
 
 
 def _modal_form(a, b, c, d):
-    """``(poles, residues, offset)`` of ``theta -> c (e^{j theta} I - a)^{-1} b + d``, or None.
+    """``(poles, form)``: the eigenvalues of ``a``, and ``(poles, residues, offset)`` of
+    ``theta -> c (e^{j theta} I - a)^{-1} b + d`` or None.
 
     ``a`` is diagonalised once, ``a = V diag(p) V^{-1}``, and the response is the sum of its
     modal terms ``r_i / (z - p_i)`` with ``r = (c V) * (V^{-1} b)``: a few operations per
     frequency instead of an ``n x n`` solve at each of the grid's ~4500 points and at every
     step of the refinement. A nearly defective ``a`` (eigenvector condition above 1e8) has no
-    modal form (None): its response is then solved per frequency."""
+    modal form (None): its response is then solved per frequency. The eigenvalues are the
+    open loop's poles for the grid either way (LAPACK's with and without the eigenvectors
+    were the same, bit for bit, for the 4080 matrices of docs/performance.md)."""
     if a.shape[0] == 0:
-        return np.zeros(0, dtype=complex), np.zeros(0, dtype=complex), complex(d)
+        poles = np.zeros(0, dtype=complex)
+        return poles, (poles, np.zeros(0, dtype=complex), complex(d))
     poles, vectors = np.linalg.eig(a)
+    poles = np.ascontiguousarray(poles, dtype=complex)
     singular_values = np.linalg.svd(vectors, compute_uv=False)    # np.linalg.cond's 2-norm
     with np.errstate(divide="ignore", invalid="ignore"):
         condition = singular_values[0] / singular_values[-1]
     if not condition < _MAX_EIGENVECTOR_CONDITION:
-        return None
+        return poles, None
     residues = np.ascontiguousarray((c @ vectors) * np.linalg.solve(vectors, b.astype(complex)))
-    return np.ascontiguousarray(poles, dtype=complex), residues, complex(d)
+    return poles, (poles, residues, complex(d))
 
 
 @jit
@@ -392,10 +397,9 @@ def check_plant_loop(scheme: str, params, plant: ModalPlant, daq: DaqChain, *,
                                 f"predicted closed loop is unstable: spectral radius "
                                 f"{spectral_radius:.6f} >= 1 (pole at {worst_hz:.0f} Hz)")
 
-    open_poles = np.concatenate([np.linalg.eigvals(a), np.linalg.eigvals(a_c)])
-    theta = _frequency_grid(np.concatenate([open_poles, closed_poles]))
-    law = _modal_form(a_c, b_c[:, 1], c_c, d_c[1])
-    plant_form = _modal_form(a, chain.b_u, chain.c, 0.0)
+    plant_poles, plant_form = _modal_form(a, chain.b_u, chain.c, 0.0)
+    law_poles, law = _modal_form(a_c, b_c[:, 1], c_c, d_c[1])
+    theta = _frequency_grid(np.concatenate([plant_poles, law_poles, closed_poles]))
     modal = law is not None and plant_form is not None
     if modal:
         distance = _modal_return_difference(theta, *law, *plant_form)
