@@ -21,9 +21,9 @@ what any rclpy graph with this traffic costs; the ratio of the graph's to it say
 nanopos code adds. Like the graph's nodes, the floor refills one message per topic rather than
 building one per block. It is measured between each pair's two launches (the least of three
 runs) and the ratio is taken pair by pair, since the machine's speed drifts between pairs.
-``--supervisor`` adds a POEDM supervisor to the scenario and a ``SupervisorMode`` answer per
-block to the floor. The machine and its load are printed; tests never assert these figures
-(docs/performance.md).
+``--supervisor`` adds a POEDM supervisor to the scenario, and to the floor a supervisor that
+reads the sensor and the estimate and answers each block with a ``SupervisorMode``. The
+machine and its load are printed; tests never assert these figures (docs/performance.md).
 """
 from __future__ import annotations
 
@@ -178,6 +178,7 @@ def rclpy_floor(n_blocks: int, per_block: dict, block_size: int, supervisor: boo
                             LATCHED)
     if supervisor:
         supervisor_node.create_subscription(SensorBlock, "sensor", on_supervisor_block, BLOCKS)
+        supervisor_node.create_subscription(ParameterEstimate, "estimate", ignore, EVENTS)
         rig.create_subscription(SupervisorMode, "mode", lambda m: answered("supervisor"),
                                 LATCHED)
     for topic, kind in (("/x/sensor", SensorBlock), ("/x/scalars", BlockScalars),
