@@ -75,8 +75,8 @@ OPERATOR = HYSTERESIS.operator()
 CREEP = Creep(per_decade=0.02)
 FRONTS = {"linear": {}, "piezo": {"hysteresis": HYSTERESIS, "creep": CREEP}}
 RIG_FRONTS = FRONTS | {"piezo + H^-1": FRONTS["piezo"] | {"hysteresis_feedforward": True}}
-SLOPES = {"w_0": OPERATOR.linear_weight, "1": 1.0,
-          "W_n": OPERATOR.linear_weight + float(OPERATOR.weights.sum())}
+_W_0, _W_N = OPERATOR.slope_range()
+SLOPES = {"w_0": _W_0, "1": 1.0, "W_n": _W_N}
 STEP_WINDOW_S = 0.05          # Table II: the estimates accepted in the step's first 50 ms
 NOISE_RECORD_S = 1.0
 NOISE_FROM_S = 0.5            # the tracker's estimates from here on count

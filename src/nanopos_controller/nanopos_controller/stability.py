@@ -250,9 +250,10 @@ def _frequency_grid(poles: np.ndarray) -> np.ndarray:
 
 @jit
 def _grid_around(poles, base, offsets):
-    """The sorted distinct points of ``base`` (sorted) and, for each pole at an angle in
-    ``(0, pi)``, of ``angle + width * offsets`` (``width`` the pole's decay per sample), within
-    ``(0, pi]``: the poles' points sorted together, then merged into the base's."""
+    """The sorted distinct points of ``base`` (sorted, within ``(0, pi]``) and, for each pole
+    at an angle in ``(0, pi)``, of ``angle + width * offsets`` (``width`` the pole's decay per
+    sample) within ``(0, pi]``: the poles' points sorted together, then merged into the
+    base's."""
     refined = np.empty(poles.size * offsets.size)
     n = 0
     for pole in poles:
@@ -262,8 +263,7 @@ def _grid_around(poles, base, offsets):
             refined[n:n + offsets.size] = angle + width * offsets
             n += offsets.size
     refined = np.sort(refined[:n])
-    return _merge_distinct(base[(base > 0.0) & (base <= np.pi)],
-                           refined[(refined > 0.0) & (refined <= np.pi)])
+    return _merge_distinct(base, refined[(refined > 0.0) & (refined <= np.pi)])
 
 
 @jit
