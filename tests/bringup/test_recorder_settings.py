@@ -4,6 +4,7 @@ import pytest
 pytest.importorskip("rclpy")
 
 from nanopos_bringup.bag import BagWriter  # noqa: E402
+from nanopos_bringup.cli import main  # noqa: E402
 from nanopos_bringup.recorder_node import _validate  # noqa: E402
 
 
@@ -23,3 +24,14 @@ def test_writer_will_not_overwrite_a_recording(tmp_path):
     (tmp_path / "old.mcap").write_bytes(b"x")
     with pytest.raises(ValueError, match="not empty"):
         BagWriter(tmp_path)
+
+
+def test_launch_refuses_a_run_folder_that_holds_a_recording(tmp_path, capsys):
+    """Before anything starts: a run into such a folder used to end with the old recording's
+    summary, since its recorder refused to start."""
+    (tmp_path / "bag").mkdir()
+    (tmp_path / "bag" / "bag.mcap").write_bytes(b"x")
+    assert main(["launch", "default", "--record", str(tmp_path)]) == 2
+    error = capsys.readouterr().err.strip()
+    assert error.startswith("error: run folder") and str(tmp_path / "bag") in error
+    assert "\n" not in error and not (tmp_path / "logs").exists()

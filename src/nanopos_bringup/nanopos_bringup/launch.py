@@ -184,13 +184,16 @@ def launch(scenario: Scenario | str | os.PathLike, *, duration_s: float | None =
     readers = ([RECORDER] if scenario.record else []) + list(wait_for)
     scenario = scenario.with_readers(readers + ([BRIDGE] if bridge_port is not None else []))
     folder = pathlib.Path(run_dir) if run_dir else _default_run_dir(scenario)
+    bag_dir = folder / "bag"
+    if scenario.record and bag_dir.is_dir() and any(bag_dir.iterdir()):
+        raise ValueError(f"run folder {folder} holds a recording already ({bag_dir}): give "
+                         "another folder, or remove that one")
     params_dir, logs = folder / "params", folder / "logs"
     params_dir.mkdir(parents=True, exist_ok=True)
     logs.mkdir(exist_ok=True)
     node_env = node_environment(domain_id, env)
     say = (lambda text: print(text, file=out, flush=True)) if out else (lambda text: None)
     processes: list[Process] = []
-    bag_dir = folder / "bag"
     started = time.monotonic()
     interrupted = False
     try:

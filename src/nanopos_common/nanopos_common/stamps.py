@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from builtin_interfaces.msg import Time
 
-__all__ = ["stamp", "stamp_from_ns", "set_stamp", "seconds"]
+__all__ = ["stamp", "stamp_from_ns", "stamp_parts", "seconds"]
 
 
 def stamp_from_ns(time_ns: int) -> Time:
@@ -21,10 +21,10 @@ def stamp(time_s: float) -> Time:
     return stamp_from_ns(_nanoseconds(time_s))
 
 
-def set_stamp(time_stamp: Time, time_s: float) -> None:
-    """Write ``time_s`` seconds (>= 0), rounded as ``stamp`` rounds them, into ``time_stamp``
-    (a message kept and published again: no new ``Time`` per message)."""
-    time_stamp.sec, time_stamp.nanosec = divmod(_nanoseconds(time_s), 1_000_000_000)
+def stamp_parts(time_s: float) -> tuple[int, int]:
+    """``(sec, nanosec)`` of ``time_s`` seconds (>= 0), rounded as ``stamp`` rounds them (for
+    messages written as bytes, ``cdr``)."""
+    return divmod(_nanoseconds(time_s), 1_000_000_000)
 
 
 def seconds(time_stamp) -> float:

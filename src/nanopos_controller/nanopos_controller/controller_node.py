@@ -4,16 +4,22 @@ On every converged ``estimate`` it answers with one ``ControllerTuning`` on ``tu
 (``retune.Retuner``): accepted (the rig applies it at its next block boundary) or refused with
 the reason (estimate out of bounds or not finite, rule failed, predicted loop unstable or short
 of margin, rate limit, ``auto_retune`` off). In lockstep the rig waits for that answer.
-``~/retune`` (std_srvs/Trigger) recomputes a tuning from the last converged estimate.
+``~/retune`` (std_srvs/Trigger) recomputes a tuning from the last converged estimate. Its
+counts go out on ``diagnostics`` at most once a wall second, and once more when it closes.
 """
 from __future__ import annotations
+
+import math
+import time
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from std_srvs.srv import Trigger
 
 from nanopos_common.acks import wait_for_acks
+from nanopos_common.cdr import read_estimate
 from nanopos_common.diagnostics import diagnostic_array
 from nanopos_common.entry import run_node
 from nanopos_common.matching import serve_endpoints_matched
@@ -28,6 +34,8 @@ from .retune import Decision, decide
 
 __all__ = ["Controller", "main"]
 
+DIAGNOSTICS_PERIOD_S = 1.0    # wall time between diagnostics (and one more on close)
+
 
 class Controller(Node):
     def __init__(self, **node_options):
@@ -40,20 +48,24 @@ class Controller(Node):
         self.add_post_set_parameters_callback(self._on_parameters_set)
         self.tuning_pub = self.create_publisher(ControllerTuning, "tuning", LATCHED)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "diagnostics", DEFAULT)
-        self.create_subscription(ParameterEstimate, "estimate", self._on_estimate, EVENTS)
+        self.create_subscription(ParameterEstimate, "estimate", self._on_estimate, EVENTS,
+                                 raw=True)
         self.create_service(Trigger, "~/retune", self._on_retune)
         serve_endpoints_matched(self)
         self.last_estimate: ParameterEstimate | None = None
         self.counts = {"accepted": 0, "refused": 0}
         self.last_stamp, self.last_reason = Time(), ""
+        self.last_diagnostics_s = -math.inf
 
     def _on_parameters_set(self, _parameters):
         controller_settings(parameter_values(self, CONTROLLER_PARAMETERS)).configure(self.retuner)
 
-    def _on_estimate(self, msg: ParameterEstimate):
-        if not msg.converged:
+    def _on_estimate(self, data: bytes):
+        """An estimate's CDR bytes (``nanopos_common.cdr``): most are not converged and are
+        not answered, so only a converged one is turned into a message."""
+        if not read_estimate(data).converged:
             return
-        self.last_estimate = msg
+        msg = self.last_estimate = deserialize_message(data, ParameterEstimate)
         decision = self.retuner.answer(msg.omega_n_rad_s, msg.zeta, msg.sigma,
                                        seconds(msg.header.stamp), mode=msg.mode)
         self._publish(msg, decision)
@@ -74,7 +86,10 @@ class Controller(Node):
         else:
             self.get_logger().warning(f"block {estimate.block}: refused: {decision.reason}")
         self.last_stamp, self.last_reason = estimate.header.stamp, decision.reason
-        self._publish_diagnostics()
+        now_s = time.monotonic()
+        if now_s - self.last_diagnostics_s >= DIAGNOSTICS_PERIOD_S:
+            self.last_diagnostics_s = now_s
+            self._publish_diagnostics()
 
     def _publish_diagnostics(self):
         self.diagnostics_pub.publish(diagnostic_array(

@@ -6,13 +6,14 @@ standard deviation of the identification noise. With ``wait_for_estimate`` it an
 only once estimate k has arrived as well, so that its decision depends on the same data in
 every run. ``~/identify`` (std_srvs/Trigger) asks for an identification at the next block,
 as the ``identify_at_s`` parameter does at given simulated times (``Poedm.request_identification``).
+It reads the blocks and the estimates from their CDR bytes (``nanopos_common.cdr``).
 """
 from __future__ import annotations
 
-import numpy as np
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
+from nanopos_common import cdr
 from nanopos_common.acks import wait_for_acks
 from nanopos_common.entry import run_node
 from nanopos_common.estimation_methods import identification_by_forgetting_factor
@@ -39,10 +40,11 @@ class Supervisor(Node):
         self.mode_pub = self.create_publisher(SupervisorMode, "mode", LATCHED)
         self.mode_msg = SupervisorMode()
         self.mode_msg.header.frame_id = self.get_namespace()
-        self.create_subscription(SensorBlock, "sensor", self._on_block, BLOCKS)
-        self.create_subscription(ParameterEstimate, "estimate", self._on_estimate, EVENTS)
-        self.blocks: dict[int, SensorBlock] = {}
-        self.estimates: dict[int, ParameterEstimate] = {}
+        self.create_subscription(SensorBlock, "sensor", self._on_block, BLOCKS, raw=True)
+        self.create_subscription(ParameterEstimate, "estimate", self._on_estimate, EVENTS,
+                                 raw=True)
+        self.blocks: dict[int, cdr.SensorBlockFields] = {}
+        self.estimates: dict[int, cdr.EstimateFields] = {}
         self.next_block = None
         self.create_service(Trigger, "~/identify", self._on_identify)
         serve_endpoints_matched(self)
@@ -54,12 +56,14 @@ class Supervisor(Node):
         self.get_logger().info(f"~/identify: {response.message}")
         return response
 
-    def _on_block(self, msg: SensorBlock):
-        self.blocks[msg.block] = msg
+    def _on_block(self, data: bytes):
+        block = cdr.read_sensor_block(data)
+        self.blocks[block.block] = block
         self._answer_ready()
 
-    def _on_estimate(self, msg: ParameterEstimate):
-        self.estimates[msg.block] = msg
+    def _on_estimate(self, data: bytes):
+        estimate = cdr.read_estimate(data)
+        self.estimates[estimate.block] = estimate
         self._answer_ready()
 
     def _answer_ready(self):
@@ -70,7 +74,7 @@ class Supervisor(Node):
                 not self.wait_for_estimate or self.next_block in self.estimates):
             block = self.blocks.pop(self.next_block)
             estimate = self.estimates.pop(self.next_block, None)
-            self.poedm.observe_block(np.asarray(block.reference), np.asarray(block.sensor_v))
+            self.poedm.observe_block(block.reference, block.sensor_v)
             if estimate is not None:
                 self.poedm.observe_estimate(estimate.converged, estimate.omega_n_rad_s,
                                             estimate.forgetting_factor,
@@ -83,7 +87,9 @@ class Supervisor(Node):
             msg.closed_loop_observer = decision.closed_loop_observer
             msg.open_loop_observer = decision.open_loop_observer
             msg.identification_std_v = decision.identification_std_v
-            msg.header.stamp = estimate.header.stamp if estimate is not None else block.header.stamp
+            stamped = estimate if estimate is not None else block
+            msg.header.stamp.sec, msg.header.stamp.nanosec = (stamped.stamp_sec,
+                                                              stamped.stamp_nanosec)
             self.mode_pub.publish(msg)
             if decision.reason:
                 self.get_logger().info(f"block {block.block}: {decision.reason}")

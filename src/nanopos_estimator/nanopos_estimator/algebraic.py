@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -550,9 +551,9 @@ class Estimate:
     excitation: float
 
 
-@dataclasses.dataclass(frozen=True)
-class RunningValues:
-    """The current window's running values (NaN where not yet defined)."""
+class RunningValues(NamedTuple):
+    """The current window's running values (NaN where not yet defined); read every block, so
+    a tuple (a frozen dataclass takes 2-4 us to build)."""
 
     omega_n_rad_s: float
     sigma: float

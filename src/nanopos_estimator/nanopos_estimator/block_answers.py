@@ -8,9 +8,8 @@ samples. An accepted estimate that is not finite and positive is never reported 
 """
 from __future__ import annotations
 
-import dataclasses
 import math
-from typing import Any, Mapping
+from typing import Any, Mapping, NamedTuple
 
 import numpy as np
 
@@ -23,8 +22,9 @@ __all__ = ["Answer", "BlockEstimator"]
 _ROUTINE_RESTARTS = {"accepted", "unsettled"}
 
 
-@dataclasses.dataclass(frozen=True)
-class Answer:
+class Answer(NamedTuple):
+    """One block's answer (a tuple: built every block, where a frozen dataclass takes 4 us)."""
+
     block: int
     end_time_s: float          # simulation time at the end of the block
     converged: bool

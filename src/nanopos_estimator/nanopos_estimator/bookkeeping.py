@@ -105,7 +105,7 @@ class RestartBookkeeping:
     @property
     def restarts(self) -> int:
         """Restarts so far, whatever their cause (see ``restart_counts``)."""
-        return int(self._istate[COUNTS:COUNTS + N_CAUSES].sum())
+        return sum(self._istate[COUNTS:COUNTS + N_CAUSES].tolist())   # numpy's sum: 3x slower
 
     @property
     def restart_counts(self) -> dict[str, int]:

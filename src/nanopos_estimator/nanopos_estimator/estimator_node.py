@@ -5,6 +5,7 @@ finite and positive; otherwise the message carries the running values and the co
 ratio. Re-initiation on ``~/reset`` (std_srvs/Trigger), on a mode change, on a gap in
 ``first_sample`` (counted in diagnostics), on a malformed block and on non-finite samples; the
 reason goes out in ``reason``. It is a lockstep peer of the rig: every block gets its answer.
+Blocks are read from, and estimates written as, their CDR bytes (``nanopos_common.cdr``).
 """
 from __future__ import annotations
 
@@ -14,13 +15,14 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
+from nanopos_common import cdr
 from nanopos_common.acks import wait_for_acks
 from nanopos_common.diagnostics import diagnostic_array
 from nanopos_common.entry import run_node
 from nanopos_common.matching import serve_endpoints_matched
 from nanopos_common.params import declare_schema, parameter_values
 from nanopos_common.qos import BLOCKS, DEFAULT, EVENTS
-from nanopos_common.stamps import set_stamp, stamp
+from nanopos_common.stamps import stamp
 from nanopos_interfaces.msg import ParameterEstimate, SensorBlock
 
 from .block_answers import BlockEstimator
@@ -45,12 +47,11 @@ class Estimator(Node):
         self.add_post_set_parameters_callback(self._on_parameters_set)
         self.estimate_pub = self.create_publisher(ParameterEstimate, "estimate", EVENTS)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "diagnostics", DEFAULT)
-        self.create_subscription(SensorBlock, "sensor", self._on_block, BLOCKS)
+        self.create_subscription(SensorBlock, "sensor", self._on_block, BLOCKS, raw=True)
         self.create_service(Trigger, "~/reset", self._on_reset)
         serve_endpoints_matched(self)
         self.last_answer = None
-        self.estimate_msg = ParameterEstimate()
-        self.estimate_msg.header.frame_id = self.namespace = self.get_namespace()
+        self.namespace = self.get_namespace()     # the estimates' frame id
 
     def _on_parameters_set(self, _parameters):
         method, settings = estimator_settings(parameter_values(self, ESTIMATOR_PARAMETERS))
@@ -62,18 +63,15 @@ class Estimator(Node):
         response.success, response.message = True, "estimator re-initiated"
         return response
 
-    def _on_block(self, msg: SensorBlock):
-        answer = self.blocks.answer(msg.block, msg.first_sample, msg.sample_time_s, msg.mode,
-                                    msg.actuator_v, msg.sensor_v)
-        out = self.estimate_msg     # one message, refilled: publish() has serialised the last
-        out.block, out.mode, out.method = answer.block, answer.mode, self.blocks.method
-        out.converged, out.omega_n_rad_s = answer.converged, answer.omega_n_rad_s
-        out.sigma, out.zeta = answer.sigma, answer.zeta
-        out.convergence_ratio = answer.convergence_ratio
-        out.operation_time_s, out.restarts = answer.operation_time_s, answer.restarts
-        out.forgetting_factor, out.reason = answer.forgetting_factor, answer.reason
-        set_stamp(out.header.stamp, answer.end_time_s)
-        self.estimate_pub.publish(out)
+    def _on_block(self, data: bytes):
+        block = cdr.read_sensor_block(data)
+        answer = self.blocks.answer(block.block, block.first_sample, block.sample_time_s,
+                                    block.mode, block.actuator_v, block.sensor_v)
+        self.estimate_pub.publish(cdr.write_estimate(
+            self.namespace, answer.end_time_s, answer.block, answer.mode, self.blocks.method,
+            answer.converged, answer.omega_n_rad_s, answer.sigma, answer.zeta,
+            answer.convergence_ratio, answer.operation_time_s, answer.restarts,
+            answer.forgetting_factor, answer.reason))
         self.last_answer = answer
         if self.blocks.counts["blocks"] % 100 == 0 or answer.gap:
             self._publish_diagnostics()

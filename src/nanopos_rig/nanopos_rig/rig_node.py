@@ -39,12 +39,13 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
 from nanopos_common.acks import wait_for_acks
+from nanopos_common.cdr import read_estimate, write_sensor_block
 from nanopos_common.diagnostics import diagnostic_array
 from nanopos_common.entry import StartupError, make_executor, run_node, stop_requested
 from nanopos_common.matching import SERVICE, node_fqn, publishers_unmatched, subscriptions_unmatched
 from nanopos_common.params import declare_schema
 from nanopos_common.qos import BLOCKS, DEFAULT, EVENTS, LATCHED
-from nanopos_common.stamps import set_stamp, stamp
+from nanopos_common.stamps import stamp
 from nanopos_controller.laws import get_law
 from nanopos_interfaces.msg import (
     BlockScalars,
@@ -90,15 +91,6 @@ def _doubles(values: np.ndarray) -> array.array:
     return out
 
 
-def _refill(msg, field: str, values: np.ndarray) -> None:
-    """Write ``values`` into the kept message's float64[] ``field``: in place when the length
-    is unchanged (no array built per block)."""
-    current = getattr(msg, field)
-    if len(current) == len(values):
-        np.frombuffer(current, dtype=np.float64)[:] = values
-    else:
-        setattr(msg, field, _doubles(values))
-
 
 class _Axis:
     """One axis of the rig's stage on the graph: its topics, its lockstep barrier, its counts."""
@@ -111,14 +103,13 @@ class _Axis:
         self.scalars_pub = rig.create_publisher(BlockScalars, prefix + "scalars", BLOCKS)
         self.diagnostics_pub = rig.create_publisher(DiagnosticArray, prefix + "diagnostics",
                                                     DEFAULT)
-        self.sensor_msg = SensorBlock()     # refilled for each block (``_publish_block``)
         self.barrier = LockstepBarrier()
         self.counts = {"blocks_published": 0, "clock_published": 0, "scalars_published": 0,
                        "tunings_applied": 0, "tunings_refused": 0, "mode_changes": 0,
                        "deadline_misses": 0, "peer_timeouts": 0}
         self.error_square_sum_v2, self.error_count = 0.0, 0
         rig.create_subscription(ParameterEstimate, prefix + "estimate",
-                                lambda msg: rig._on_estimate(self, msg), EVENTS)
+                                lambda data: rig._on_estimate(self, data), EVENTS, raw=True)
         rig.create_subscription(SupervisorMode, prefix + "mode",
                                 lambda msg: rig._on_mode(self, msg), LATCHED)
         rig.create_subscription(ControllerTuning, prefix + "tuning",
@@ -191,10 +182,12 @@ class Rig(Node):
         self._wait_for_runtime_peers()
 
     # --- answers from the peers -------------------------------------------------------------
-    def _on_estimate(self, axis: _Axis, msg: ParameterEstimate):
+    def _on_estimate(self, axis: _Axis, data: bytes):
+        """An estimate's CDR bytes (``nanopos_common.cdr``): only its block and flag count."""
         self.callbacks_run += 1
-        self._came_back(axis, "estimator", axis.barrier.estimate(msg.block, msg.converged),
-                        msg.block)
+        estimate = read_estimate(data)
+        self._came_back(axis, "estimator",
+                        axis.barrier.estimate(estimate.block, estimate.converged), estimate.block)
         self._wake_if_answered()
 
     def _on_mode(self, axis: _Axis, msg: SupervisorMode):
@@ -400,17 +393,15 @@ class Rig(Node):
         axis.truth_pub.publish(msg)
 
     def _publish_block(self, axis: _Axis, block):
-        """Truth changes, then the block (what the peers answer)."""
+        """Truth changes, then the block (what the peers answer), written as its CDR bytes
+        (``nanopos_common.cdr``)."""
         for change in block.plant_changes:
             self._publish_truth(axis, change)
-        msg = axis.sensor_msg    # publish() has serialised the previous block
-        msg.block, msg.first_sample, msg.mode = block.index, block.first_sample, block.mode
-        msg.sample_time_s, msg.scheme = self.loop.sample_time_s, block.scheme
-        _refill(msg, "reference", block.reference)
-        _refill(msg, "actuator_v", block.actuator_v)
-        _refill(msg, "sensor_v", block.sensor_v)
-        set_stamp(msg.header.stamp, block.first_sample * self.loop.sample_time_s)
-        axis.sensor_pub.publish(msg)
+        sample_time_s = self.loop.sample_time_s
+        axis.sensor_pub.publish(write_sensor_block(
+            "", block.first_sample * sample_time_s, block.index, block.first_sample,
+            sample_time_s, block.mode, block.scheme, block.reference, block.actuator_v,
+            block.sensor_v))
         axis.counts["blocks_published"] += 1
 
     def _publish_scalars(self, axis: _Axis, block, last: bool):
