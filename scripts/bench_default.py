@@ -13,14 +13,16 @@ the same way, over the extra blocks.
 
 The floor: one process, rclpy's EventsExecutor, the graph's nodes as bare rclpy nodes that do
 no work but move the same messages with the same QoS: per block a ``SensorBlock`` of the run's
-size to two readers (the estimator's typed subscription and the recorder's raw one), a
+size to two readers (the estimator and the recorder), a
 ``ParameterEstimate`` answer to the rig, the controller and the recorder, and ``/clock``,
 ``scalars`` and ``ControllerTuning`` (to the rig and the recorder) as often per block as the
 long run recorded them, each block waited for in lockstep as the rig does. Its CPU per block is
 what any rclpy graph with this traffic costs; the ratio of the graph's to it says how much the
-nanopos code adds. Like the graph's nodes, the floor refills one message per topic rather than
-building one per block. It is measured between each pair's two launches (the least of three
-runs) and the ratio is taken pair by pair, since the machine's speed drifts between pairs.
+nanopos code adds. The target's floor moves the per-block messages (sensor, estimate, mode)
+as the graph's nodes do, as CDR bytes published and taken raw (``nanopos_common.cdr``); a
+second floor moves them as typed messages (refilled, one per topic), as the graph did before,
+for comparison. Both are measured between each pair's two launches (the least of three runs
+each) and the ratios are taken pair by pair, since the machine's speed drifts between pairs.
 ``--supervisor`` adds a POEDM supervisor to the scenario, and to the floor a supervisor that
 reads the sensor and the estimate and answers each block with a ``SupervisorMode``. The
 machine and its load are printed; tests never assert these figures (docs/performance.md).
@@ -103,16 +105,22 @@ def traffic(run_dir: pathlib.Path) -> dict:
     return {topic: count / blocks for topic, count in counts.items()} | {"blocks": blocks}
 
 
-def rclpy_floor(n_blocks: int, per_block: dict, block_size: int, supervisor: bool) -> float:
-    """CPU seconds per block of bare rclpy nodes moving one block's messages in lockstep."""
+def rclpy_floor(n_blocks: int, per_block: dict, block_size: int, supervisor: bool,
+                as_bytes: bool) -> float:
+    """CPU seconds per block of bare rclpy nodes moving one block's messages in lockstep;
+    ``as_bytes``: the per-block messages as the graph moves them, published as CDR bytes and
+    taken raw (``nanopos_common.cdr``), else as typed messages."""
     import numpy as np
     import rclpy
     from rclpy.node import Node
+    from rclpy.serialization import deserialize_message
     from rclpy.task import Future
     from rosgraph_msgs.msg import Clock
 
+    from nanopos_common import cdr
     from nanopos_common.entry import make_executor
     from nanopos_common.qos import BLOCKS, EVENTS, LATCHED
+    from nanopos_common.stamps import stamp
     from nanopos_interfaces.msg import (
         BlockScalars,
         ControllerTuning,
@@ -145,50 +153,67 @@ def rclpy_floor(n_blocks: int, per_block: dict, block_size: int, supervisor: boo
             state["future"].set_result(True)
 
     answer = ParameterEstimate(method="algebraic", converged=False)
+    mode = SupervisorMode()
 
-    def on_sensor(msg):
-        answer.block = msg.block
-        answer.header.stamp = msg.header.stamp
-        estimate_pub.publish(answer)
+    if as_bytes:
+        def on_sensor(data):
+            block = cdr.read_sensor_block(data)
+            estimate_pub.publish(cdr.write_estimate(
+                "/x", block.block * 1e-3, block.block, 0, "algebraic", False, 0.0, 0.0, 0.0,
+                0.0, 0.0, 0, 1.0, ""))
+
+        def on_supervisor_block(data):
+            block = cdr.read_sensor_block(data)
+            mode_pub.publish(cdr.write_mode("/x", block.stamp_sec, block.stamp_nanosec,
+                                            block.block, 0, 0.0, 0.0, 0.0, ""))
+    else:
+        def on_sensor(msg):
+            answer.block = msg.block
+            answer.header.stamp = msg.header.stamp
+            estimate_pub.publish(answer)
+
+        def on_supervisor_block(msg):
+            mode.block = msg.block
+            mode_pub.publish(mode)
 
     def on_estimate(msg):
         state["tunings"] += 1.0
         if tuning_every and state["tunings"] >= tuning_every:
             state["tunings"] -= tuning_every
-            tuning = ControllerTuning(block=msg.block, scheme="irc", accepted=True,
-                                      names=["k_d", "k_i"], values=[1.0, 2.0], estimate=msg)
-            tuning.header.stamp = msg.header.stamp
+            estimate = deserialize_message(msg, ParameterEstimate) if as_bytes else msg
+            tuning = ControllerTuning(block=estimate.block, scheme="irc", accepted=True,
+                                      names=["k_d", "k_i"], values=[1.0, 2.0], estimate=estimate)
+            tuning.header.stamp = estimate.header.stamp
             state["waiting"].add("controller")
             tuning_pub.publish(tuning)
-
-    mode = SupervisorMode()
-
-    def on_supervisor_block(msg):
-        mode.block = msg.block
-        mode_pub.publish(mode)
 
     def ignore(_msg):
         pass
 
-    estimator.create_subscription(SensorBlock, "sensor", on_sensor, BLOCKS)
-    controller.create_subscription(ParameterEstimate, "estimate", on_estimate, EVENTS)
+    estimator.create_subscription(SensorBlock, "sensor", on_sensor, BLOCKS, raw=as_bytes)
+    controller.create_subscription(ParameterEstimate, "estimate", on_estimate, EVENTS,
+                                   raw=as_bytes)
     rig.create_subscription(ParameterEstimate, "estimate", lambda m: answered("estimator"),
-                            EVENTS)
+                            EVENTS, raw=as_bytes)
     rig.create_subscription(ControllerTuning, "tuning", lambda m: answered("controller"),
                             LATCHED)
     if supervisor:
-        supervisor_node.create_subscription(SensorBlock, "sensor", on_supervisor_block, BLOCKS)
-        supervisor_node.create_subscription(ParameterEstimate, "estimate", ignore, EVENTS)
+        supervisor_node.create_subscription(SensorBlock, "sensor", on_supervisor_block, BLOCKS,
+                                            raw=as_bytes)
+        supervisor_node.create_subscription(ParameterEstimate, "estimate", ignore, EVENTS,
+                                            raw=as_bytes)
         rig.create_subscription(SupervisorMode, "mode", lambda m: answered("supervisor"),
-                                LATCHED)
+                                LATCHED, raw=as_bytes)
     for topic, kind in (("/x/sensor", SensorBlock), ("/x/scalars", BlockScalars),
                         ("/clock", Clock), ("/x/estimate", ParameterEstimate),
                         ("/x/tuning", ControllerTuning), ("/x/mode", SupervisorMode)):
         qos = {"/x/estimate": EVENTS, "/x/tuning": LATCHED, "/x/mode": LATCHED}.get(topic, BLOCKS)
         recorder.create_subscription(kind, topic, ignore, qos, raw=True)
-    samples = array.array("d", np.zeros(block_size).tobytes())
-    block = SensorBlock(sample_time_s=1 / 30000, scheme="irc", reference=samples,
-                        actuator_v=samples, sensor_v=samples)
+    samples = np.zeros(block_size)
+    block = SensorBlock(sample_time_s=1 / 30000, scheme="irc",
+                        reference=array.array("d", samples.tobytes()),
+                        actuator_v=array.array("d", samples.tobytes()),
+                        sensor_v=array.array("d", samples.tobytes()))
     clock_every = 1.0 / per_block.get("/clock", 1.0)
     scalars_every = 1.0 / per_block.get("/x/scalars", 1.0)
     time.sleep(0.5)
@@ -198,10 +223,15 @@ def rclpy_floor(n_blocks: int, per_block: dict, block_size: int, supervisor: boo
     for k in range(n_blocks):
         state["future"] = Future()
         state["waiting"] = {"estimator"} | ({"supervisor"} if supervisor else set())
-        block.block, block.first_sample = k, k * block_size
-        sensor_pub.publish(block)
+        if as_bytes:
+            sensor_pub.publish(cdr.write_sensor_block("", k * 1e-3, k, k * block_size,
+                                                      1 / 30000, 0, "irc", samples, samples,
+                                                      samples))
+        else:
+            block.block, block.first_sample = k, k * block_size
+            sensor_pub.publish(block)
         if (k + 1) % max(1, round(clock_every)) == 0:
-            clock_pub.publish(Clock(clock=block.header.stamp))
+            clock_pub.publish(Clock(clock=stamp(k * 1e-3)))
         if (k + 1) % max(1, round(scalars_every)) == 0:
             scalars_pub.publish(BlockScalars(block=k))
         executor.spin_until_future_complete(state["future"], timeout_sec=5.0)
@@ -223,7 +253,9 @@ def main() -> int:
     parser.add_argument("--domain-id", type=int, default=171)
     args = parser.parse_args()
     print(f"machine: {machine()}; {load()}")
-    rtfs, cpus, floors, ratios = [], [], [], []
+    rtfs, cpus = [], []
+    floors = {"bytes": [], "typed": []}
+    ratios = {"bytes": [], "typed": []}
     with tempfile.TemporaryDirectory(prefix="nanopos-bench-") as tmp:
         folder = pathlib.Path(tmp)
         scenario = scenario_file(folder, args.supervisor)
@@ -232,10 +264,12 @@ def main() -> int:
             long_wall, long_cpu = timed_launch(scenario, args.long, folder / f"long{i}",
                                                args.processes, args.domain_id)
             per_block = traffic(folder / f"long{i}")
-            # the floor between the pair's two launches: the machine's speed drifts between
+            # the floors between the pair's two launches: the machine's speed drifts between
             # pairs (2x here), so each pair has its own, the least of FLOOR_RUNS (a floor)
-            floor_us = 1e6 * min(rclpy_floor(args.floor_blocks, per_block, 30, args.supervisor)
-                                 for _ in range(FLOOR_RUNS))
+            floor_us = {kind: 1e6 * min(rclpy_floor(args.floor_blocks, per_block, 30,
+                                                    args.supervisor, kind == "bytes")
+                                        for _ in range(FLOOR_RUNS))
+                        for kind in ("bytes", "typed")}
             short_wall, short_cpu = timed_launch(scenario, args.short, folder / f"short{i}",
                                                  args.processes, args.domain_id)
             blocks = per_block["blocks"] - traffic(folder / f"short{i}")["blocks"]
@@ -243,23 +277,32 @@ def main() -> int:
             cpu_us = 1e6 * (long_cpu - short_cpu) / blocks
             rtfs.append(rtf)
             cpus.append(cpu_us)
-            floors.append(floor_us)
-            ratios.append(cpu_us / floor_us)
+            for kind, us in floor_us.items():
+                floors[kind].append(us)
+                ratios[kind].append(cpu_us / us)
             print(f"  pair {i + 1}: {args.long:g} s in {long_wall:.2f} s wall, {args.short:g} s "
-                  f"in {short_wall:.2f} s: RTF {rtf:.2f}, {cpu_us:.0f} us CPU a block, "
-                  f"floor {floor_us:.0f} us, ratio {cpu_us / floor_us:.2f}")
+                  f"in {short_wall:.2f} s: RTF {rtf:.2f}, {cpu_us:.0f} us CPU a block; floor "
+                  f"{floor_us['bytes']:.0f} us as bytes (ratio {cpu_us / floor_us['bytes']:.2f}),"
+                  f" {floor_us['typed']:.0f} us typed ({cpu_us / floor_us['typed']:.2f})")
     graph = "processes" if args.processes else "composed"
     target = TARGET_RTF_SUPERVISOR if args.supervisor else TARGET_RTF
-    rtf, ratio = statistics.median(rtfs), statistics.median(ratios)
+    rtf = statistics.median(rtfs)
     print("traffic per block: " + ", ".join(f"{t} {n:.3f}" for t, n in per_block.items()
                                               if t != "blocks"))
     print(f"default{' + supervisor' if args.supervisor else ''}, {graph}, recorded, 1 ms blocks:")
     print(f"  real-time factor from outside: median {rtf:.2f} (min {min(rtfs):.2f}, max "
           f"{max(rtfs):.2f}); target >= {target:g}: {'met' if rtf >= target else 'NOT met'}")
-    print(f"  CPU a block: graph {statistics.median(cpus):.0f} us, rclpy floor "
-          f"{statistics.median(floors):.0f} us (medians); ratio pair by pair, median {ratio:.2f} "
-          f"(min {min(ratios):.2f}, max {max(ratios):.2f}); target <= {TARGET_FLOOR_RATIO:g}: "
-          f"{'met' if ratio <= TARGET_FLOOR_RATIO else 'NOT met'}")
+    print(f"  CPU a block: graph {statistics.median(cpus):.0f} us (median)")
+    for kind, how in (("bytes", "the per-block messages as the graph moves them (CDR bytes, "
+                                "taken raw): the target's floor"),
+                      ("typed", "the same as typed messages (how the graph moved them before)")):
+        ratio = statistics.median(ratios[kind])
+        print(f"  rclpy floor, {how}: {statistics.median(floors[kind]):.0f} us; ratio pair by "
+              f"pair, median {ratio:.2f} (min {min(ratios[kind]):.2f}, max "
+              f"{max(ratios[kind]):.2f})"
+              + (f"; target <= {TARGET_FLOOR_RATIO:g}: "
+                 f"{'met' if ratio <= TARGET_FLOOR_RATIO else 'NOT met'}" if kind == "bytes"
+                 else ""))
     print(f"  {load()}")
     return 0
 

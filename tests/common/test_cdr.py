@@ -12,7 +12,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 
 from nanopos_common import cdr
 from nanopos_common.stamps import stamp
-from nanopos_interfaces.msg import ParameterEstimate, SensorBlock
+from nanopos_interfaces.msg import ParameterEstimate, SensorBlock, SupervisorMode
 
 SEEDS = range(40)
 
@@ -105,3 +105,32 @@ def test_estimate_written_reads_back_in_rclpy(seed):
     decoded = deserialize_message(cdr.write_estimate(**values), ParameterEstimate)
     expected = _estimate_message(values)
     assert decoded == expected
+
+
+def _mode_values(seed: int) -> dict:
+    rng = random.Random(2000 + seed)
+    return dict(frame_id=_text(rng), stamp_sec=rng.randrange(2 ** 31),
+                stamp_nanosec=rng.randrange(10 ** 9), block=rng.randrange(2 ** 40),
+                mode=rng.randrange(256), closed_loop_observer=rng.uniform(-1, 1e3),
+                open_loop_observer=rng.uniform(-1, 1e3), identification_std_v=rng.uniform(0, 1),
+                reason=_text(rng))
+
+
+def _mode_message(values: dict) -> SupervisorMode:
+    msg = SupervisorMode(**{k: v for k, v in values.items() if not k.startswith(("frame",
+                                                                                 "stamp"))})
+    msg.header.frame_id = values["frame_id"]
+    msg.header.stamp.sec, msg.header.stamp.nanosec = values["stamp_sec"], values["stamp_nanosec"]
+    return msg
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_mode_read_from_rclpy_bytes(seed):
+    msg = _mode_message(_mode_values(seed))
+    _assert_same(cdr.read_mode(serialize_message(msg)), msg)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_mode_written_reads_back_in_rclpy(seed):
+    values = _mode_values(seed)
+    assert deserialize_message(cdr.write_mode(**values), SupervisorMode) == _mode_message(values)

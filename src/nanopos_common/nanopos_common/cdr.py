@@ -1,22 +1,24 @@
-"""The graph's two per-block messages, ``SensorBlock`` and ``ParameterEstimate``, read from and
-written as their CDR bytes.
+"""The graph's per-block messages, ``SensorBlock``, ``ParameterEstimate`` and
+``SupervisorMode``, read from and written as their CDR bytes.
 
-Every block the rig publishes a sensor block, the estimator answers it with an estimate, and
-the rig, the controller and the supervisor read that estimate. rclpy converts each message it
-takes into Python objects and each one it publishes back into C (10-19 us a message here,
-docs/performance.md); a node that subscribes with ``raw=True`` and publishes ``bytes`` moves
-the same message in 1-3 us. What a reader on the graph receives is the same message: ros2cli,
-a bag reader or Foxglove decode these bytes as they decode rclpy's.
+Every block the rig publishes a sensor block, the estimator answers it with an estimate, which
+the rig, the controller and the supervisor read, and a supervisor answers it with a mode.
+rclpy converts each message it takes into Python objects and each one it publishes back into
+C (10-19 us a message here, docs/performance.md); a node that subscribes with ``raw=True`` and
+publishes ``bytes`` moves the same message in 1-6 us. What a reader on the graph receives is
+the same message: ros2cli, a bag reader or Foxglove decode these bytes as they decode rclpy's.
 
 The bytes are little-endian plain CDR as rmw_fastrtps writes it: a 4-byte encapsulation header
 (``00 01 00 00``), then every primitive aligned to its size from the start of the payload, a
 string as a ``uint32`` length (with its NUL) and its bytes, a ``float64[]`` as a ``uint32``
 count, aligned to 8 when it has items, and its items. Padding is written as zeros (rclpy leaves
-whatever its buffer held, so the bytes need not be equal, only the message).
+whatever its buffer held, so the bytes need not be equal, only the message). A writer packs
+the whole message with one ``struct`` layout, kept per length of its strings and arrays.
 
-The field orders are those of ``nanopos_interfaces/msg/SensorBlock.msg`` and
-``ParameterEstimate.msg``; ``tests/common/test_cdr.py`` checks every reader and writer against
-rclpy's own serialisation, for frame ids, strings and array lengths that move every alignment.
+The field orders are those of ``nanopos_interfaces/msg/SensorBlock.msg``,
+``ParameterEstimate.msg`` and ``SupervisorMode.msg``; ``tests/common/test_cdr.py`` checks every
+reader and writer against rclpy's own serialisation, for frame ids, strings and array lengths
+that move every alignment.
 """
 from __future__ import annotations
 
@@ -28,8 +30,8 @@ import numpy as np
 
 from .stamps import stamp_parts
 
-__all__ = ["SensorBlockFields", "EstimateFields", "read_sensor_block", "write_sensor_block",
-           "read_estimate", "write_estimate"]
+__all__ = ["SensorBlockFields", "EstimateFields", "ModeFields", "read_sensor_block",
+           "write_sensor_block", "read_estimate", "write_estimate", "read_mode", "write_mode"]
 
 _ENCAPSULATION = b"\x00\x01\x00\x00"
 _PAYLOAD = len(_ENCAPSULATION)     # alignment counts from here
@@ -37,8 +39,9 @@ _U32 = struct.Struct("<I")
 _STAMP = struct.Struct("<iI")
 _DOUBLE = struct.Struct("<d")
 _SENSOR_SCALARS = struct.Struct("<QQdB")    # block, first_sample, sample_time_s, mode
-_ESTIMATE_FIRST = struct.Struct("<QB")      # block, mode
+_ESTIMATE_FIRST = struct.Struct("<QB")      # block, mode (of an estimate and of a mode)
 _ESTIMATE_DOUBLES = struct.Struct("<5d")    # omega_n, sigma, zeta, ratio, operation time
+_MODE_DOUBLES = struct.Struct("<3d")        # the two observers, identification noise
 _F64 = np.dtype("<f8")
 
 
@@ -75,6 +78,20 @@ class EstimateFields(NamedTuple):
     operation_time_s: float
     restarts: int
     forgetting_factor: float
+    reason: str
+
+
+class ModeFields(NamedTuple):
+    """A supervisor's mode as read (the fields of ``SupervisorMode.msg``, in its order)."""
+
+    stamp_sec: int
+    stamp_nanosec: int
+    frame_id: str
+    block: int
+    mode: int
+    closed_loop_observer: float
+    open_loop_observer: float
+    identification_std_v: float
     reason: str
 
 
@@ -131,6 +148,18 @@ def read_estimate(data) -> EstimateFields:
     reason, _ = _read_string(data, offset + 8)
     return EstimateFields(sec, nanosec, frame_id, block, mode, method, converged, *doubles,
                           restarts, forgetting_factor, reason)
+
+
+def read_mode(data) -> ModeFields:
+    """The fields of a serialised ``SupervisorMode``."""
+    sec, nanosec = _STAMP.unpack_from(data, _PAYLOAD)
+    frame_id, offset = _read_string(data, _PAYLOAD + 8)
+    offset = _aligned(offset, 8)
+    block, mode = _ESTIMATE_FIRST.unpack_from(data, offset)
+    offset = _aligned(offset + _ESTIMATE_FIRST.size, 8)
+    doubles = _MODE_DOUBLES.unpack_from(data, offset)
+    reason, _ = _read_string(data, offset + _MODE_DOUBLES.size)
+    return ModeFields(sec, nanosec, frame_id, block, mode, *doubles, reason)
 
 
 class _Format:
@@ -230,4 +259,27 @@ def write_estimate(frame_id: str, time_s: float, block: int, mode: int, method: 
         sec, nanosec, len(frame_id_text) + 1, frame_id_text, block, mode,
         len(method_text) + 1, method_text, converged, omega_n_rad_s, sigma, zeta,
         convergence_ratio, operation_time_s, restarts, forgetting_factor, len(reason_text) + 1,
+        reason_text)
+
+
+@functools.lru_cache(maxsize=64)
+def _mode_struct(frame_id_bytes: int, reason_bytes: int) -> struct.Struct:
+    """The whole ``SupervisorMode`` as one ``struct`` layout, for strings of these lengths."""
+    layout = _Format()
+    layout.add("iI", 8, 4)
+    layout.string(frame_id_bytes)
+    layout.add("QB", 9, 8)
+    layout.add("3d", 24, 8)
+    layout.string(reason_bytes)
+    return layout.struct()
+
+
+def write_mode(frame_id: str, stamp_sec: int, stamp_nanosec: int, block: int, mode: int,
+               closed_loop_observer: float, open_loop_observer: float,
+               identification_std_v: float, reason: str) -> bytes:
+    """A ``SupervisorMode`` as CDR bytes to publish, with the stamp it answers."""
+    frame_id_text, reason_text = frame_id.encode("utf-8"), reason.encode("utf-8")
+    return _ENCAPSULATION + _mode_struct(len(frame_id_text), len(reason_text)).pack(
+        stamp_sec, stamp_nanosec, len(frame_id_text) + 1, frame_id_text, block, mode,
+        closed_loop_observer, open_loop_observer, identification_std_v, len(reason_text) + 1,
         reason_text)

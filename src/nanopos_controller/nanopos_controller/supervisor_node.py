@@ -6,7 +6,8 @@ standard deviation of the identification noise. With ``wait_for_estimate`` it an
 only once estimate k has arrived as well, so that its decision depends on the same data in
 every run. ``~/identify`` (std_srvs/Trigger) asks for an identification at the next block,
 as the ``identify_at_s`` parameter does at given simulated times (``Poedm.request_identification``).
-It reads the blocks and the estimates from their CDR bytes (``nanopos_common.cdr``).
+It reads the blocks and the estimates from their CDR bytes and writes its modes as CDR bytes
+(``nanopos_common.cdr``).
 """
 from __future__ import annotations
 
@@ -38,8 +39,7 @@ class Supervisor(Node):
         settings, self.wait_for_estimate = supervisor_settings(values)
         self.poedm = Poedm(settings)
         self.mode_pub = self.create_publisher(SupervisorMode, "mode", LATCHED)
-        self.mode_msg = SupervisorMode()
-        self.mode_msg.header.frame_id = self.get_namespace()
+        self.namespace = self.get_namespace()     # the modes' frame id
         self.create_subscription(SensorBlock, "sensor", self._on_block, BLOCKS, raw=True)
         self.create_subscription(ParameterEstimate, "estimate", self._on_estimate, EVENTS,
                                  raw=True)
@@ -82,15 +82,11 @@ class Supervisor(Node):
                                                 estimate.method))
             end_s = (block.first_sample + len(block.sensor_v)) * block.sample_time_s
             decision = self.poedm.decide(end_s)
-            msg = self.mode_msg    # one message, refilled: publish() has serialised the last
-            msg.block, msg.mode, msg.reason = block.block, decision.mode, decision.reason
-            msg.closed_loop_observer = decision.closed_loop_observer
-            msg.open_loop_observer = decision.open_loop_observer
-            msg.identification_std_v = decision.identification_std_v
             stamped = estimate if estimate is not None else block
-            msg.header.stamp.sec, msg.header.stamp.nanosec = (stamped.stamp_sec,
-                                                              stamped.stamp_nanosec)
-            self.mode_pub.publish(msg)
+            self.mode_pub.publish(cdr.write_mode(
+                self.namespace, stamped.stamp_sec, stamped.stamp_nanosec, block.block,
+                decision.mode, decision.closed_loop_observer, decision.open_loop_observer,
+                decision.identification_std_v, decision.reason))
             if decision.reason:
                 self.get_logger().info(f"block {block.block}: {decision.reason}")
             self.next_block += 1

@@ -39,7 +39,7 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
 from nanopos_common.acks import wait_for_acks
-from nanopos_common.cdr import read_estimate, write_sensor_block
+from nanopos_common.cdr import read_estimate, read_mode, write_sensor_block
 from nanopos_common.diagnostics import diagnostic_array
 from nanopos_common.entry import StartupError, make_executor, run_node, stop_requested
 from nanopos_common.matching import SERVICE, node_fqn, publishers_unmatched, subscriptions_unmatched
@@ -111,7 +111,7 @@ class _Axis:
         rig.create_subscription(ParameterEstimate, prefix + "estimate",
                                 lambda data: rig._on_estimate(self, data), EVENTS, raw=True)
         rig.create_subscription(SupervisorMode, prefix + "mode",
-                                lambda msg: rig._on_mode(self, msg), LATCHED)
+                                lambda data: rig._on_mode(self, data), LATCHED, raw=True)
         rig.create_subscription(ControllerTuning, prefix + "tuning",
                                 lambda msg: rig._on_tuning(self, msg), LATCHED)
 
@@ -190,8 +190,10 @@ class Rig(Node):
                         axis.barrier.estimate(estimate.block, estimate.converged), estimate.block)
         self._wake_if_answered()
 
-    def _on_mode(self, axis: _Axis, msg: SupervisorMode):
+    def _on_mode(self, axis: _Axis, data: bytes):
+        """A mode's CDR bytes (``nanopos_common.cdr``)."""
         self.callbacks_run += 1
+        msg = read_mode(data)
         self._came_back(axis, "supervisor", axis.barrier.answered("supervisor", msg.block),
                         msg.block)
         self._wake_if_answered()
