@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Sequence
+from typing import NamedTuple, Sequence
 
 import numpy as np
 
@@ -218,9 +218,9 @@ class PlantChange:
     reason: str
 
 
-@dataclasses.dataclass(frozen=True)
-class Block:
-    """What one axis's DAQ saw in one block (``position``: the stage's true displacement)."""
+class Block(NamedTuple):
+    """What one axis's DAQ saw in one block (``position``: the stage's true displacement); a
+    tuple, as one is built per axis and block (a frozen dataclass takes 3-4 us)."""
 
     index: int
     first_sample: int
@@ -233,8 +233,7 @@ class Block:
     position: np.ndarray | None = None
 
 
-@dataclasses.dataclass(frozen=True)
-class StageBlock:
+class StageBlock(NamedTuple):
     """One block of every axis, and the grating's height at the true position when scanned."""
 
     index: int
