@@ -14,6 +14,7 @@ from nanopos_controller.poedm import (
     VFF_LAMBDA_MIN,
     Poedm,
     PoedmSettings,
+    block_observations,
     check_identification_threshold,
     identification_threshold,
     observer_weight_for,
@@ -220,3 +221,20 @@ def test_bad_supervisor_parameters(values, key):
     with pytest.raises(ValueError) as err:
         supervisor_settings(values)
     assert key in str(err.value) and "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("n", [1, 7, 8, 9, 15, 16, 30, 31, 127, 128, 129, 300, 1000, 5001])
+def test_block_observations_equal_numpy_means_bit_for_bit(n):
+    """The compiled observations are numpy's ``mean`` (its pairwise summation) exactly, so the
+    observers, the mode switches and the recordings are the same as with numpy."""
+    rng = np.random.default_rng(n)
+    for _ in range(30):
+        reference = rng.standard_normal(n) * 10.0 ** rng.uniform(-4, 2, n)
+        sensor_v = reference + rng.standard_normal(n) * 10.0 ** rng.uniform(-6, 0, n)
+        error = sensor_v - reference
+        assert block_observations(reference, sensor_v) == (
+            np.mean(np.abs(error)), np.mean(np.abs(reference)), np.sqrt(np.mean(error * error)))
+
+
+def test_block_observations_of_an_empty_block_are_nan():
+    assert all(math.isnan(v) for v in block_observations(np.zeros(0), np.zeros(0)))

@@ -51,11 +51,12 @@ import math
 
 import numpy as np
 
+from nanopos_common.jit import jit
 from nanopos_common.modes import CLOSED_LOOP, OPEN_LOOP_IDENTIFICATION
 
 __all__ = ["PoedmSettings", "Poedm", "ModeDecision", "CLOSED_LOOP", "OPEN_LOOP_IDENTIFICATION",
            "VFF_LAMBDA_MIN", "identification_threshold", "check_identification_threshold",
-           "observer_weight_for"]
+           "observer_weight_for", "block_observations", "warm_up"]
 
 # lambda_min of eq. 10 in nanopos_estimator.rls.VffRlsTracker (its min_forgetting_factor
 # default); tests/controller/test_poedm.py checks that the two stay equal.
@@ -111,6 +112,53 @@ def observer_weight_for(block_duration_s: float, memory_s: float) -> float:
         raise ValueError(f"block_duration_s and memory_s must be > 0, got "
                          f"{block_duration_s!r} and {memory_s!r}")
     return 1.0 - math.exp(-block_duration_s / memory_s)
+
+
+@jit
+def _pairwise_sum(values):
+    """The sum of a float64 array as numpy's ``add.reduce`` computes it, bit for bit: below 8
+    items in turn; up to 128 in eight running sums over strides of 8, joined in pairs, then
+    the rest in turn; above that, the two halves (the first a multiple of 8 long) summed so."""
+    n = values.size
+    if n < 8:
+        total = 0.0
+        for i in range(n):
+            total += values[i]
+        return total
+    if n <= 128:
+        sums = values[:8].copy()
+        i = 8
+        while i < n - n % 8:
+            for j in range(8):
+                sums[j] += values[i + j]
+            i += 8
+        total = ((sums[0] + sums[1]) + (sums[2] + sums[3])) + ((sums[4] + sums[5])
+                                                               + (sums[6] + sums[7]))
+        while i < n:
+            total += values[i]
+            i += 1
+        return total
+    half = n // 2
+    half -= half % 8
+    return _pairwise_sum(values[:half]) + _pairwise_sum(values[half:])
+
+
+@jit
+def block_observations(reference, sensor_v):
+    """``(mean |e|, mean |r|, rms e)`` of a block, ``e = y - r``, equal bit for bit to numpy's
+    ``mean`` of the same arrays (NaN for an empty block); compiled, since the supervisor reads
+    every block (eight numpy calls took 8-10 us)."""
+    n = reference.size
+    if n == 0:
+        return math.nan, math.nan, math.nan
+    error = sensor_v - reference
+    return (_pairwise_sum(np.abs(error)) / n, _pairwise_sum(np.abs(reference)) / n,
+            math.sqrt(_pairwise_sum(error * error) / n))
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the block observations before the first block."""
+    block_observations(np.zeros(1), np.zeros(1))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -229,10 +277,9 @@ class Poedm:
         """Update ``L_c`` from a closed-loop block (identification blocks are not watched)."""
         if self.mode != CLOSED_LOOP:
             return
-        r = np.asarray(reference, float)
-        e = np.asarray(sensor_v, float) - r
+        error, ref, rms = block_observations(np.asarray(reference, float),
+                                             np.asarray(sensor_v, float))
         w = self.settings.observer_weight
-        error, ref = float(np.mean(np.abs(e))), float(np.mean(np.abs(r)))
         if not self._observed:
             self._error, self._reference, self._observed = error, ref, True
         else:
@@ -241,7 +288,6 @@ class Poedm:
         self._blocks_observed += 1
         if self._blocks_observed >= 2.0 / w:   # the EWMA has forgotten how the loop started
             self._lowest_error = min(self._lowest_error, self._error)
-        rms = float(np.sqrt(np.mean(e * e)))
         self._log_error = math.log10(rms) if rms > 0 else -math.inf
 
     def observe_estimate(self, converged: bool, omega_n_rad_s: float,

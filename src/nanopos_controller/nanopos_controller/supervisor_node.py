@@ -23,7 +23,7 @@ from nanopos_common.params import declare_schema
 from nanopos_common.qos import BLOCKS, EVENTS, LATCHED
 from nanopos_interfaces.msg import ParameterEstimate, SensorBlock, SupervisorMode
 
-from .poedm import Poedm
+from .poedm import Poedm, warm_up
 from .supervisor_settings import SUPERVISOR_PARAMETERS, supervisor_settings
 
 __all__ = ["Supervisor", "main"]
@@ -38,6 +38,7 @@ class Supervisor(Node):
                                 read_only=[p.name for p in SUPERVISOR_PARAMETERS])
         settings, self.wait_for_estimate = supervisor_settings(values)
         self.poedm = Poedm(settings)
+        warm_up()     # before the rig can see this peer: no compile in a lockstep wait
         self.mode_pub = self.create_publisher(SupervisorMode, "mode", LATCHED)
         self.namespace = self.get_namespace()     # the modes' frame id
         self.create_subscription(SensorBlock, "sensor", self._on_block, BLOCKS, raw=True)
