@@ -134,3 +134,11 @@ def test_mode_read_from_rclpy_bytes(seed):
 def test_mode_written_reads_back_in_rclpy(seed):
     values = _mode_values(seed)
     assert deserialize_message(cdr.write_mode(**values), SupervisorMode) == _mode_message(values)
+
+
+@pytest.mark.parametrize("read", [cdr.read_sensor_block, cdr.read_estimate, cdr.read_mode])
+def test_a_big_endian_message_is_refused_by_name(read):
+    data = bytearray(serialize_message(_estimate_message(_estimate_values(0))))
+    data[1] = 0     # CDR_BE
+    with pytest.raises(ValueError, match="not little-endian plain CDR .encapsulation 0000"):
+        read(bytes(data))

@@ -117,9 +117,18 @@ def _read_doubles(data, offset: int) -> tuple[np.ndarray, int]:
     return values, offset + 8 * count
 
 
+def _stamp(data) -> tuple[int, int]:
+    """The header's stamp, once the encapsulation says little-endian plain CDR (what every
+    Jazzy RMW writes for ROS types on a little-endian host)."""
+    if data[0] != 0 or data[1] != 1:
+        raise ValueError(f"message is not little-endian plain CDR (encapsulation "
+                         f"{bytes(data[:4]).hex()}): nanopos_common.cdr reads only that")
+    return _STAMP.unpack_from(data, _PAYLOAD)
+
+
 def read_sensor_block(data) -> SensorBlockFields:
     """The fields of a serialised ``SensorBlock`` (what a ``raw=True`` subscription gives)."""
-    sec, nanosec = _STAMP.unpack_from(data, _PAYLOAD)
+    sec, nanosec = _stamp(data)
     frame_id, offset = _read_string(data, _PAYLOAD + 8)
     offset = _aligned(offset, 8)
     block, first_sample, sample_time_s, mode = _SENSOR_SCALARS.unpack_from(data, offset)
@@ -133,7 +142,7 @@ def read_sensor_block(data) -> SensorBlockFields:
 
 def read_estimate(data) -> EstimateFields:
     """The fields of a serialised ``ParameterEstimate``."""
-    sec, nanosec = _STAMP.unpack_from(data, _PAYLOAD)
+    sec, nanosec = _stamp(data)
     frame_id, offset = _read_string(data, _PAYLOAD + 8)
     offset = _aligned(offset, 8)
     block, mode = _ESTIMATE_FIRST.unpack_from(data, offset)
@@ -152,7 +161,7 @@ def read_estimate(data) -> EstimateFields:
 
 def read_mode(data) -> ModeFields:
     """The fields of a serialised ``SupervisorMode``."""
-    sec, nanosec = _STAMP.unpack_from(data, _PAYLOAD)
+    sec, nanosec = _stamp(data)
     frame_id, offset = _read_string(data, _PAYLOAD + 8)
     offset = _aligned(offset, 8)
     block, mode = _ESTIMATE_FIRST.unpack_from(data, offset)
