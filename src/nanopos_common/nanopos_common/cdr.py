@@ -4,9 +4,10 @@
 Every block the rig publishes a sensor block, the estimator answers it with an estimate, which
 the rig, the controller and the supervisor read, and a supervisor answers it with a mode.
 rclpy converts each message it takes into Python objects and each one it publishes back into
-C (10-19 us a message here, docs/performance.md); a node that subscribes with ``raw=True`` and
-publishes ``bytes`` moves the same message in 1-6 us. What a reader on the graph receives is
-the same message: ros2cli, a bag reader or Foxglove decode these bytes as they decode rclpy's.
+C (7-17 us a message here, ``scripts/bench_cdr.py``); a node that subscribes with ``raw=True``
+and publishes ``bytes`` reads or writes the same message in 0.6-6 us. What a reader on the
+graph receives is the same message: ros2cli, a bag reader or Foxglove decode these bytes as
+they decode rclpy's.
 
 The bytes are little-endian plain CDR as rmw_fastrtps writes it: a 4-byte encapsulation header
 (``00 01 00 00``), then every primitive aligned to its size from the start of the payload, a

@@ -147,7 +147,7 @@ def _pairwise_sum(values):
 def block_observations(reference, sensor_v):
     """``(mean |e|, mean |r|, rms e)`` of a block, ``e = y - r``, equal bit for bit to numpy's
     ``mean`` of the same arrays (NaN for an empty block); compiled, since the supervisor reads
-    every block (eight numpy calls took 8-10 us)."""
+    every block (the numpy expressions took about 17 us a block, this 0.7 us)."""
     n = reference.size
     if n == 0:
         return math.nan, math.nan, math.nan
