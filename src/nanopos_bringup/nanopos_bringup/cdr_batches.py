@@ -21,6 +21,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from nanopos_common import cdr
+
 __all__ = ["Field", "Layout", "sensor_layout", "estimate_layout", "read_batch", "Batch"]
 
 _U32 = struct.Struct("<I")
@@ -48,8 +50,7 @@ class _Cursor:
     """Walks one message's bytes, recording each field's place."""
 
     def __init__(self, buf):
-        if len(buf) < 4 or buf[1] != 1:
-            raise ValueError("not little-endian CDR")
+        cdr.check(buf)
         self.buf, self.pos = buf, 4
         self.fields: dict = {}
         self.prefixes: list = []

@@ -33,6 +33,7 @@ import numpy as np
 from mcap.exceptions import McapError
 from mcap_ros2.decoder import DecoderFactory
 
+from nanopos_common import cdr
 from nanopos_common.stamps import seconds
 
 from .bag import BagReader, RecordedChannel
@@ -221,158 +222,98 @@ class Recording:
         return self.last_log_time_ns * 1e-9
 
 
-# --- CDR ---------------------------------------------------------------------------------
-# Positions count from the start of the bytes; the payload starts at byte 4, a multiple of 8
-# less 4, so that a primitive of size n sits at a position p with (p - 4) % n == 0, and
-# ``p + (4 - p) % n`` is the first such position from p.
-
-_U32, _U64, _F64 = struct.Struct("<I"), struct.Struct("<Q"), struct.Struct("<d")
-_HEADER_HEAD = struct.Struct("<iII")      # stamp sec, nanosec; frame_id length
-_SENSOR_FIXED = struct.Struct("<QQdB3xI")  # block, first_sample, sample_time_s, mode; scheme length
-_BLOCK_MODE = struct.Struct("<QB")        # block, mode
-_ESTIMATE_FIXED = struct.Struct("<5dI")   # omega, sigma, zeta, ratio, operation time; restarts
-_MODE_FIXED = struct.Struct("<3d")
+# --- CDR (the walk through the bytes: nanopos_common.cdr) ----------------------------------
 _SCAN_FIXED = struct.Struct("<QQd")       # block, first_sample, sample_time_s
 
 
-def _check(buf) -> None:
-    if len(buf) < 4 or buf[1] != 1:
-        raise ValueError("not little-endian CDR")
-
-
 def _header(buf, pos: int) -> tuple[float, int]:
-    """A ``std_msgs/Header`` at ``pos``: its stamp in seconds (the frame id skipped), and the
-    position after it."""
-    pos += (4 - pos) % 4
-    sec, nanosec, n = _HEADER_HEAD.unpack_from(buf, pos)
-    return seconds(Stamp(sec, nanosec)), pos + 12 + n
-
-
-def _string(buf, pos: int) -> tuple[str, int]:
-    pos += (4 - pos) % 4
-    (n,) = _U32.unpack_from(buf, pos)
-    return str(buf[pos + 4:pos + 3 + n], "utf-8"), pos + 4 + n
-
-
-def _strings(buf, pos: int) -> tuple[tuple, int]:
-    pos += (4 - pos) % 4
-    (n,) = _U32.unpack_from(buf, pos)
-    pos += 4
-    out = []
-    for _ in range(n):
-        text, pos = _string(buf, pos)
-        out.append(text)
-    return tuple(out), pos
-
-
-def _float64s(buf, pos: int) -> tuple[np.ndarray, int]:
-    n, data, pos = _float64_bytes(buf, pos)
-    return np.frombuffer(data, "<f8", n), pos
-
-
-def _fixed(layout: struct.Struct, align: int, buf, pos: int) -> tuple[tuple, int]:
-    pos += (4 - pos) % align
-    return layout.unpack_from(buf, pos), pos + layout.size
+    """A ``std_msgs/Header`` at ``pos``: its stamp in seconds, and the position after it."""
+    sec, nanosec, pos = cdr.header(buf, pos)
+    return seconds(Stamp(sec, nanosec)), pos
 
 
 def sensor_block_number(data) -> int:
     """``block`` of a SensorBlock's CDR bytes."""
-    _check(data)
+    cdr.check(data)
     _, pos = _header(data, 4)
-    return _fixed(_U64, 8, data, pos)[0][0]
-
-
-def _float64_bytes(buf, pos: int) -> tuple[int, memoryview, int]:
-    """A ``float64[]`` at ``pos``: its length, its elements' bytes and the position after."""
-    pos += (4 - pos) % 4
-    (n,) = _U32.unpack_from(buf, pos)
-    pos += 4
-    if n:
-        pos += (4 - pos) % 8
-    return n, buf[pos:pos + 8 * n], pos + 8 * n
+    return cdr.fixed(cdr.U64, 8, data, pos)[0][0]
 
 
 def _sensor(buf, index: int) -> tuple:
     """A SensorBlock: ``(time_s, block, first_sample, sample_time_s, mode, scheme, samples,
     reference, actuator_v, sensor_v)``, the arrays as their bytes (concatenated, then read
     by one ``numpy.frombuffer`` each, in ``_AxisBuilder.finish``)."""
-    _check(buf)
+    cdr.check(buf)
     time_s, pos = _header(buf, 4)
-    (block, first, sample_time_s, mode, n), pos = _fixed(_SENSOR_FIXED, 8, buf, pos)
+    (block, first, sample_time_s, mode, n), pos = cdr.fixed(cdr.SENSOR_FIXED, 8, buf, pos)
     scheme, pos = str(buf[pos:pos + n - 1], "utf-8"), pos + n
-    _, reference, pos = _float64_bytes(buf, pos)
-    _, actuator_v, pos = _float64_bytes(buf, pos)
-    samples, sensor_v, _ = _float64_bytes(buf, pos)
+    _, reference, pos = cdr.float64_bytes(buf, pos)
+    _, actuator_v, pos = cdr.float64_bytes(buf, pos)
+    samples, sensor_v, _ = cdr.float64_bytes(buf, pos)
     return (time_s, block, first, sample_time_s, mode, scheme, samples, reference, actuator_v,
             sensor_v)
 
 
 def _truth(buf, index: int) -> TruthRecord:
-    _check(buf)
+    cdr.check(buf)
     time_s, pos = _header(buf, 4)
-    (first,), pos = _fixed(_U64, 8, buf, pos)
+    (first,), pos = cdr.fixed(cdr.U64, 8, buf, pos)
     arrays = []
     for _ in range(3):
-        values, pos = _float64s(buf, pos)
+        values, pos = cdr.float64s(buf, pos)
         arrays.append(tuple(values.tolist()))
-    (static_gain,), pos = _fixed(_F64, 8, buf, pos)
-    return TruthRecord(index, time_s, first, *arrays, static_gain, _string(buf, pos)[0])
+    (static_gain,), pos = cdr.fixed(cdr.F64, 8, buf, pos)
+    return TruthRecord(index, time_s, first, *arrays, static_gain, cdr.string(buf, pos)[0])
 
 
 def _estimate_at(buf, pos: int, index: int) -> tuple[EstimateRecord, int]:
-    time_s, pos = _header(buf, pos)
-    (block, mode), pos = _fixed(_BLOCK_MODE, 8, buf, pos)
-    method, pos = _string(buf, pos)
-    converged = buf[pos] != 0
-    (omega, sigma, zeta, ratio, op_s, restarts), pos = _fixed(_ESTIMATE_FIXED, 8, buf, pos + 1)
-    (forgetting,), pos = _fixed(_F64, 8, buf, pos)
-    reason, pos = _string(buf, pos)
-    return EstimateRecord(index, time_s, block, mode, method, converged, omega, sigma, zeta,
-                          ratio, op_s, restarts, forgetting, reason), pos
+    fields, pos = cdr.estimate_at(buf, pos)
+    return EstimateRecord(index, seconds(Stamp(fields.stamp_sec, fields.stamp_nanosec)),
+                          *fields[2:]), pos
 
 
 def _estimate(buf, index: int) -> EstimateRecord:
-    _check(buf)
+    cdr.check(buf)
     return _estimate_at(buf, 4, index)[0]
 
 
 def _tuning(buf, index: int) -> TuningRecord:
-    _check(buf)
+    cdr.check(buf)
     time_s, pos = _header(buf, 4)
-    (block,), pos = _fixed(_U64, 8, buf, pos)
-    scheme, pos = _string(buf, pos)
+    (block,), pos = cdr.fixed(cdr.U64, 8, buf, pos)
+    scheme, pos = cdr.string(buf, pos)
     accepted = buf[pos] != 0
-    reason, pos = _string(buf, pos + 1)
-    names, pos = _strings(buf, pos)
-    values, pos = _float64s(buf, pos)
+    reason, pos = cdr.string(buf, pos + 1)
+    names, pos = cdr.strings(buf, pos)
+    values, pos = cdr.float64s(buf, pos)
     estimate, _ = _estimate_at(buf, pos, index)
     return TuningRecord(index, time_s, block, scheme, accepted, reason, names,
                         tuple(values.tolist()), estimate)
 
 
 def _mode(buf, index: int) -> ModeRecord:
-    _check(buf)
+    cdr.check(buf)
     time_s, pos = _header(buf, 4)
-    (block, mode), pos = _fixed(_BLOCK_MODE, 8, buf, pos)
-    observers, pos = _fixed(_MODE_FIXED, 8, buf, pos)
-    return ModeRecord(index, time_s, block, mode, *observers, _string(buf, pos)[0])
+    (block, mode), pos = cdr.fixed(cdr.BLOCK_MODE, 8, buf, pos)
+    observers, pos = cdr.fixed(cdr.MODE_FIXED, 8, buf, pos)
+    return ModeRecord(index, time_s, block, mode, *observers, cdr.string(buf, pos)[0])
 
 
 def _diagnostics(buf, index: int) -> list[StatusRecord]:
-    _check(buf)
+    cdr.check(buf)
     time_s, pos = _header(buf, 4)
-    (count,), pos = _fixed(_U32, 4, buf, pos)
+    (count,), pos = cdr.fixed(cdr.U32, 4, buf, pos)
     statuses = []
     for _ in range(count):
         level = buf[pos]
-        name, pos = _string(buf, pos + 1)
-        message, pos = _string(buf, pos)
-        hardware_id, pos = _string(buf, pos)
-        (pairs,), pos = _fixed(_U32, 4, buf, pos)
+        name, pos = cdr.string(buf, pos + 1)
+        message, pos = cdr.string(buf, pos)
+        hardware_id, pos = cdr.string(buf, pos)
+        (pairs,), pos = cdr.fixed(cdr.U32, 4, buf, pos)
         values = {}
         for _ in range(pairs):
-            key, pos = _string(buf, pos)
-            values[key], pos = _string(buf, pos)
+            key, pos = cdr.string(buf, pos)
+            values[key], pos = cdr.string(buf, pos)
         statuses.append(StatusRecord(index, time_s, name, level, message, hardware_id, values))
     return statuses
 
@@ -474,12 +415,12 @@ class _ScanMessage(NamedTuple):
 
 
 def _scan_block(buf) -> _ScanMessage:
-    _check(buf)
+    cdr.check(buf)
     _, pos = _header(buf, 4)
-    (_, first, _), pos = _fixed(_SCAN_FIXED, 8, buf, pos)
-    axes, pos = _strings(buf, pos)
-    height, pos = _float64s(buf, pos)
-    position, _ = _float64s(buf, pos)
+    (_, first, _), pos = cdr.fixed(_SCAN_FIXED, 8, buf, pos)
+    axes, pos = cdr.strings(buf, pos)
+    height, pos = cdr.float64s(buf, pos)
+    position, _ = cdr.float64s(buf, pos)
     return _ScanMessage(first, axes, height, position)
 
 

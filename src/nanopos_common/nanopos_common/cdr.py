@@ -19,7 +19,10 @@ the whole message with one ``struct`` layout, kept per length of its strings and
 The field orders are those of ``nanopos_interfaces/msg/SensorBlock.msg``,
 ``ParameterEstimate.msg`` and ``SupervisorMode.msg``; ``tests/common/test_cdr.py`` checks every
 reader and writer against rclpy's own serialisation, for frame ids, strings and array lengths
-that move every alignment.
+that move every alignment. The reading steps (``check``, ``fixed``, ``header``, ``string``,
+``float64s``, ...) and the fixed layouts are also what the recording reader
+(``nanopos_bringup.recording``) decodes every message of a recording with: one walk through
+the bytes for the nodes and for the reports.
 """
 from __future__ import annotations
 
@@ -32,26 +35,30 @@ import numpy as np
 from .stamps import stamp_parts
 
 __all__ = ["SensorBlockFields", "EstimateFields", "ModeFields", "read_sensor_block",
-           "write_sensor_block", "read_estimate", "write_estimate", "read_mode", "write_mode"]
+           "write_sensor_block", "read_estimate", "write_estimate", "read_mode", "write_mode",
+           "check", "fixed", "header", "string", "strings", "float64_bytes", "float64s",
+           "estimate_at", "U32", "U64", "F64", "HEADER_HEAD", "SENSOR_FIXED", "BLOCK_MODE",
+           "ESTIMATE_FIXED", "MODE_FIXED"]
 
 _ENCAPSULATION = b"\x00\x01\x00\x00"
-_PAYLOAD = len(_ENCAPSULATION)     # alignment counts from here
-_U32 = struct.Struct("<I")
-_STAMP = struct.Struct("<iI")
-_DOUBLE = struct.Struct("<d")
-_SENSOR_SCALARS = struct.Struct("<QQdB")    # block, first_sample, sample_time_s, mode
-_ESTIMATE_FIRST = struct.Struct("<QB")      # block, mode (of an estimate and of a mode)
-_ESTIMATE_DOUBLES = struct.Struct("<5d")    # omega_n, sigma, zeta, ratio, operation time
-_MODE_DOUBLES = struct.Struct("<3d")        # the two observers, identification noise
-_F64 = np.dtype("<f8")
+
+# Positions count from the start of the bytes; the payload starts at byte 4, a multiple of 8
+# less 4, so that a primitive of size n sits at a position p with (p - 4) % n == 0, and
+# ``p + (4 - p) % n`` is the first such position from p.
+U32, U64, F64 = struct.Struct("<I"), struct.Struct("<Q"), struct.Struct("<d")
+HEADER_HEAD = struct.Struct("<iII")       # stamp sec, nanosec; frame_id length
+SENSOR_FIXED = struct.Struct("<QQdB3xI")  # block, first_sample, sample_time_s, mode; scheme length
+BLOCK_MODE = struct.Struct("<QB")         # block, mode (of an estimate, of a mode)
+ESTIMATE_FIXED = struct.Struct("<5dI")    # omega, sigma, zeta, ratio, operation time; restarts
+MODE_FIXED = struct.Struct("<3d")         # the two observers, identification noise
 
 
 class SensorBlockFields(NamedTuple):
-    """A sensor block as read: the sample arrays are aligned, writable copies."""
+    """A sensor block as read (the header's frame id skipped): the sample arrays are aligned,
+    writable copies."""
 
     stamp_sec: int
     stamp_nanosec: int
-    frame_id: str
     block: int
     first_sample: int
     sample_time_s: float
@@ -63,11 +70,11 @@ class SensorBlockFields(NamedTuple):
 
 
 class EstimateFields(NamedTuple):
-    """A parameter estimate as read (the fields of ``ParameterEstimate.msg``, in its order)."""
+    """A parameter estimate as read (the fields of ``ParameterEstimate.msg`` in its order, the
+    header's frame id skipped)."""
 
     stamp_sec: int
     stamp_nanosec: int
-    frame_id: str
     block: int
     mode: int
     method: str
@@ -83,11 +90,11 @@ class EstimateFields(NamedTuple):
 
 
 class ModeFields(NamedTuple):
-    """A supervisor's mode as read (the fields of ``SupervisorMode.msg``, in its order)."""
+    """A supervisor's mode as read (the fields of ``SupervisorMode.msg`` in its order, the
+    header's frame id skipped)."""
 
     stamp_sec: int
     stamp_nanosec: int
-    frame_id: str
     block: int
     mode: int
     closed_loop_observer: float
@@ -96,82 +103,108 @@ class ModeFields(NamedTuple):
     reason: str
 
 
-def _aligned(offset: int, size: int) -> int:
-    """``offset`` (into the bytes) moved up to a multiple of ``size`` from the payload."""
-    return offset + (-(offset - _PAYLOAD) % size)
-
-
-def _read_string(data, offset: int) -> tuple[str, int]:
-    offset = _aligned(offset, 4)
-    (length,) = _U32.unpack_from(data, offset)
-    start = offset + 4
-    return bytes(data[start:start + length - 1]).decode("utf-8"), start + length
-
-
-def _read_doubles(data, offset: int) -> tuple[np.ndarray, int]:
-    offset = _aligned(offset, 4)
-    (count,) = _U32.unpack_from(data, offset)
-    offset += 4
-    if count:
-        offset = _aligned(offset, 8)
-    values = np.frombuffer(data, _F64, count, offset).copy()
-    return values, offset + 8 * count
-
-
-def _stamp(data) -> tuple[int, int]:
-    """The header's stamp, once the encapsulation says little-endian plain CDR (what every
-    Jazzy RMW writes for ROS types on a little-endian host)."""
-    if data[0] != 0 or data[1] != 1:
+# --- reading: a position walked through the bytes ------------------------------------------
+def check(data) -> None:
+    """Refuse bytes that are not little-endian plain CDR (what every Jazzy RMW writes for ROS
+    types on a little-endian host), naming their encapsulation."""
+    if len(data) < 4 or data[0] != 0 or data[1] != 1:
         raise ValueError(f"message is not little-endian plain CDR (encapsulation "
                          f"{bytes(data[:4]).hex()}): nanopos_common.cdr reads only that")
-    return _STAMP.unpack_from(data, _PAYLOAD)
+
+
+def fixed(layout: struct.Struct, alignment: int, data, pos: int) -> tuple[tuple, int]:
+    """``layout``'s values at the first position from ``pos`` aligned to ``alignment``, and
+    the position after them."""
+    pos += (4 - pos) % alignment
+    return layout.unpack_from(data, pos), pos + layout.size
+
+
+def header(data, pos: int) -> tuple[int, int, int]:
+    """A ``std_msgs/Header`` at ``pos``: its stamp's ``sec`` and ``nanosec`` (the frame id
+    skipped), and the position after it."""
+    pos += (4 - pos) % 4
+    sec, nanosec, length = HEADER_HEAD.unpack_from(data, pos)
+    return sec, nanosec, pos + 12 + length
+
+
+def string(data, pos: int) -> tuple[str, int]:
+    pos += (4 - pos) % 4
+    (length,) = U32.unpack_from(data, pos)
+    return str(data[pos + 4:pos + 3 + length], "utf-8"), pos + 4 + length
+
+
+def strings(data, pos: int) -> tuple[tuple, int]:
+    pos += (4 - pos) % 4
+    (count,) = U32.unpack_from(data, pos)
+    pos += 4
+    out = []
+    for _ in range(count):
+        text, pos = string(data, pos)
+        out.append(text)
+    return tuple(out), pos
+
+
+def float64_bytes(data, pos: int) -> tuple:
+    """A ``float64[]`` at ``pos``: its length, its items' bytes (a slice of ``data``) and the
+    position after."""
+    pos += (4 - pos) % 4
+    (count,) = U32.unpack_from(data, pos)
+    pos += 4
+    if count:
+        pos += (4 - pos) % 8
+    return count, data[pos:pos + 8 * count], pos + 8 * count
+
+
+def float64s(data, pos: int) -> tuple[np.ndarray, int]:
+    """A ``float64[]`` at ``pos`` as a read-only view of the bytes, and the position after."""
+    count, items, pos = float64_bytes(data, pos)
+    return np.frombuffer(items, "<f8", count), pos
 
 
 def read_sensor_block(data) -> SensorBlockFields:
     """The fields of a serialised ``SensorBlock`` (what a ``raw=True`` subscription gives)."""
-    sec, nanosec = _stamp(data)
-    frame_id, offset = _read_string(data, _PAYLOAD + 8)
-    offset = _aligned(offset, 8)
-    block, first_sample, sample_time_s, mode = _SENSOR_SCALARS.unpack_from(data, offset)
-    scheme, offset = _read_string(data, offset + _SENSOR_SCALARS.size)
-    reference, offset = _read_doubles(data, offset)
-    actuator_v, offset = _read_doubles(data, offset)
-    sensor_v, _ = _read_doubles(data, offset)
-    return SensorBlockFields(sec, nanosec, frame_id, block, first_sample, sample_time_s, mode,
-                             scheme, reference, actuator_v, sensor_v)
+    check(data)
+    sec, nanosec, pos = header(data, 4)
+    (block, first_sample, sample_time_s, mode, length), pos = fixed(SENSOR_FIXED, 8, data, pos)
+    scheme, pos = str(data[pos:pos + length - 1], "utf-8"), pos + length
+    reference, pos = float64s(data, pos)
+    actuator_v, pos = float64s(data, pos)
+    sensor_v, _ = float64s(data, pos)
+    return SensorBlockFields(sec, nanosec, block, first_sample, sample_time_s, mode, scheme,
+                             reference.copy(), actuator_v.copy(), sensor_v.copy())
+
+
+def estimate_at(data, pos: int) -> tuple[EstimateFields, int]:
+    """A ``ParameterEstimate`` at ``pos`` (alone, or inside a ``ControllerTuning``), and the
+    position after it."""
+    sec, nanosec, pos = header(data, pos)
+    (block, mode), pos = fixed(BLOCK_MODE, 8, data, pos)
+    method, pos = string(data, pos)
+    converged = data[pos] != 0
+    (omega, sigma, zeta, ratio, operation_s, restarts), pos = fixed(ESTIMATE_FIXED, 8, data,
+                                                                    pos + 1)
+    (forgetting_factor,), pos = fixed(F64, 8, data, pos)
+    reason, pos = string(data, pos)
+    return EstimateFields(sec, nanosec, block, mode, method, converged, omega, sigma, zeta,
+                          ratio, operation_s, restarts, forgetting_factor, reason), pos
 
 
 def read_estimate(data) -> EstimateFields:
     """The fields of a serialised ``ParameterEstimate``."""
-    sec, nanosec = _stamp(data)
-    frame_id, offset = _read_string(data, _PAYLOAD + 8)
-    offset = _aligned(offset, 8)
-    block, mode = _ESTIMATE_FIRST.unpack_from(data, offset)
-    method, offset = _read_string(data, offset + _ESTIMATE_FIRST.size)
-    converged = data[offset] != 0
-    offset = _aligned(offset + 1, 8)
-    doubles = _ESTIMATE_DOUBLES.unpack_from(data, offset)
-    offset = _aligned(offset + _ESTIMATE_DOUBLES.size, 4)
-    (restarts,) = _U32.unpack_from(data, offset)
-    offset = _aligned(offset + 4, 8)
-    (forgetting_factor,) = _DOUBLE.unpack_from(data, offset)
-    reason, _ = _read_string(data, offset + 8)
-    return EstimateFields(sec, nanosec, frame_id, block, mode, method, converged, *doubles,
-                          restarts, forgetting_factor, reason)
+    check(data)
+    return estimate_at(data, 4)[0]
 
 
 def read_mode(data) -> ModeFields:
     """The fields of a serialised ``SupervisorMode``."""
-    sec, nanosec = _stamp(data)
-    frame_id, offset = _read_string(data, _PAYLOAD + 8)
-    offset = _aligned(offset, 8)
-    block, mode = _ESTIMATE_FIRST.unpack_from(data, offset)
-    offset = _aligned(offset + _ESTIMATE_FIRST.size, 8)
-    doubles = _MODE_DOUBLES.unpack_from(data, offset)
-    reason, _ = _read_string(data, offset + _MODE_DOUBLES.size)
-    return ModeFields(sec, nanosec, frame_id, block, mode, *doubles, reason)
+    check(data)
+    sec, nanosec, pos = header(data, 4)
+    (block, mode), pos = fixed(BLOCK_MODE, 8, data, pos)
+    observers, pos = fixed(MODE_FIXED, 8, data, pos)
+    return ModeFields(sec, nanosec, block, mode, *observers, string(data, pos)[0])
 
 
+# --- writing: one struct layout per message shape ------------------------------------------
 class _Format:
     """A ``struct`` format built field by field from the start of the payload, with the
     padding CDR puts before each field."""
@@ -250,9 +283,9 @@ def write_sensor_block(frame_id: str, time_s: float, block: int, first_sample: i
         _ENCAPSULATION,
         head.pack(sec, nanosec, len(frame_id_text) + 1, frame_id_text, block, first_sample,
                   sample_time_s, mode, len(scheme_text) + 1, scheme_text, reference.size),
-        reference.astype(_F64, copy=False).tobytes(), between[0],
-        actuator_v.astype(_F64, copy=False).tobytes(), between[1],
-        sensor_v.astype(_F64, copy=False).tobytes()))
+        reference.astype("<f8", copy=False).tobytes(), between[0],
+        actuator_v.astype("<f8", copy=False).tobytes(), between[1],
+        sensor_v.astype("<f8", copy=False).tobytes()))
 
 
 def write_estimate(frame_id: str, time_s: float, block: int, mode: int, method: str,

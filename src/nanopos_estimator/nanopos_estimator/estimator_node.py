@@ -32,7 +32,6 @@ from .methods import make_estimator
 __all__ = ["Estimator", "main"]
 
 
-
 class Estimator(Node):
     def __init__(self, **node_options):
         """``node_options``: rclpy ``Node`` keyword arguments (a container's node-local ROS

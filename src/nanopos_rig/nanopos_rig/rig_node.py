@@ -91,7 +91,6 @@ def _doubles(values: np.ndarray) -> array.array:
     return out
 
 
-
 class _Axis:
     """One axis of the rig's stage on the graph: its topics, its lockstep barrier, its counts."""
 
