@@ -277,8 +277,8 @@ class Poedm:
         """Update ``L_c`` from a closed-loop block (identification blocks are not watched)."""
         if self.mode != CLOSED_LOOP:
             return
-        error, ref, rms = block_observations(np.asarray(reference, float),
-                                             np.asarray(sensor_v, float))
+        error, ref, rms = block_observations(np.ascontiguousarray(reference, float),
+                                             np.ascontiguousarray(sensor_v, float))
         w = self.settings.observer_weight
         if not self._observed:
             self._error, self._reference, self._observed = error, ref, True
