@@ -99,6 +99,12 @@ def test_estimate_read_from_rclpy_bytes(seed):
 
 
 @pytest.mark.parametrize("seed", SEEDS)
+def test_estimate_block_and_flag_read_from_rclpy_bytes(seed):
+    msg = _estimate_message(_estimate_values(seed))
+    assert cdr.estimate_block_converged(serialize_message(msg)) == (msg.block, msg.converged)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
 def test_estimate_written_reads_back_in_rclpy(seed):
     values = _estimate_values(seed)
     decoded = deserialize_message(cdr.write_estimate(**values), ParameterEstimate)
@@ -135,7 +141,8 @@ def test_mode_written_reads_back_in_rclpy(seed):
     assert deserialize_message(cdr.write_mode(**values), SupervisorMode) == _mode_message(values)
 
 
-@pytest.mark.parametrize("read", [cdr.read_sensor_block, cdr.read_estimate, cdr.read_mode])
+@pytest.mark.parametrize("read", [cdr.read_sensor_block, cdr.read_estimate,
+                                  cdr.estimate_block_converged, cdr.read_mode])
 def test_a_big_endian_message_is_refused_by_name(read):
     data = bytearray(serialize_message(_estimate_message(_estimate_values(0))))
     data[1] = 0     # CDR_BE

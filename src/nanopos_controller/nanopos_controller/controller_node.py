@@ -19,7 +19,7 @@ from rclpy.serialization import deserialize_message
 from std_srvs.srv import Trigger
 
 from nanopos_common.acks import wait_for_acks
-from nanopos_common.cdr import read_estimate
+from nanopos_common.cdr import estimate_block_converged
 from nanopos_common.diagnostics import diagnostic_array
 from nanopos_common.entry import run_node
 from nanopos_common.matching import serve_endpoints_matched
@@ -63,7 +63,7 @@ class Controller(Node):
     def _on_estimate(self, data: bytes):
         """An estimate's CDR bytes (``nanopos_common.cdr``): most are not converged and are
         not answered, so only a converged one is turned into a message."""
-        if not read_estimate(data).converged:
+        if not estimate_block_converged(data)[1]:
             return
         msg = self.last_estimate = deserialize_message(data, ParameterEstimate)
         decision = self.retuner.answer(msg.omega_n_rad_s, msg.zeta, msg.sigma,

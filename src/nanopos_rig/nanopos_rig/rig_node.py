@@ -39,7 +39,7 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
 from nanopos_common.acks import wait_for_acks
-from nanopos_common.cdr import read_estimate, read_mode, write_sensor_block
+from nanopos_common.cdr import estimate_block_converged, read_mode, write_sensor_block
 from nanopos_common.diagnostics import diagnostic_array
 from nanopos_common.entry import StartupError, make_executor, run_node, stop_requested
 from nanopos_common.matching import SERVICE, node_fqn, publishers_unmatched, subscriptions_unmatched
@@ -184,9 +184,8 @@ class Rig(Node):
     def _on_estimate(self, axis: _Axis, data: bytes):
         """An estimate's CDR bytes (``nanopos_common.cdr``): only its block and flag count."""
         self.callbacks_run += 1
-        estimate = read_estimate(data)
-        self._came_back(axis, "estimator",
-                        axis.barrier.estimate(estimate.block, estimate.converged), estimate.block)
+        block, converged = estimate_block_converged(data)
+        self._came_back(axis, "estimator", axis.barrier.estimate(block, converged), block)
         self._wake_if_answered()
 
     def _on_mode(self, axis: _Axis, data: bytes):
