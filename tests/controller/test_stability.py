@@ -202,7 +202,11 @@ def _reference_grid(poles):
     np.zeros(0, dtype=complex),
 ])
 def test_compiled_grid_is_the_unique_of_its_pieces(poles):
-    np.testing.assert_array_equal(stability._frequency_grid(poles), _reference_grid(poles))
+    """And its unit points, the base grid's cached, are those computed anew, bit for bit."""
+    theta, unit_points = stability._frequency_grid(poles)
+    np.testing.assert_array_equal(theta, _reference_grid(poles))
+    np.testing.assert_array_equal(unit_points, stability._unit_points(theta))
+    np.testing.assert_allclose(unit_points, np.exp(1j * theta), rtol=0, atol=1e-15)
 
 
 @pytest.mark.parametrize("scheme", ["ppf", "anf"])

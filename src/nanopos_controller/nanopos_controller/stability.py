@@ -35,6 +35,7 @@ reason; invalid settings of the check itself (sample time, filter cut-offs, marg
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -58,8 +59,6 @@ ControllerModel = LinearModel
 CONTROLLER_MODELS: dict[str, ControllerModel] = {name: law.linear_model
                                                  for name, law in LAWS.items()}
 """Scheme name -> discrete linear model of its kernel (a view of ``laws.LAWS``)."""
-
-"""Smallest accepted ``min |1 + L|`` (see the module docstring for the reading)."""
 
 _GRID_DECADES = 5  # the log grid spans 1e-5 of Nyquist up to Nyquist
 _GRID_POINTS = 4000
@@ -188,15 +187,24 @@ def _modal_response(z, poles, residues, offset):
 
 
 @jit
-def _modal_return_difference(theta, law_poles, law_residues, law_offset, plant_poles,
-                             plant_residues, plant_offset):
-    """``|1 - K_y(e^{j theta}) P(e^{j theta})|`` at each ``theta``, both in modal form; compiled
-    (docs/performance.md)."""
-    out = np.empty(theta.size)
+def _unit_points(theta):
+    """``e^{j theta}`` at each ``theta``, as ``cos`` and ``sin``: the one place the check
+    computes them, so that a point cached with the base grid equals one computed anew."""
+    out = np.empty(theta.size, dtype=np.complex128)
     for k in range(theta.size):
-        z = complex(math.cos(theta[k]), math.sin(theta[k]))
-        out[k] = abs(1.0 - _modal_response(z, law_poles, law_residues, law_offset)
-                     * _modal_response(z, plant_poles, plant_residues, plant_offset))
+        out[k] = complex(math.cos(theta[k]), math.sin(theta[k]))
+    return out
+
+
+@jit
+def _modal_return_difference(z, law_poles, law_residues, law_offset, plant_poles,
+                             plant_residues, plant_offset):
+    """``|1 - K_y(z) P(z)|`` at each unit point ``z = e^{j theta}``, both in modal form;
+    compiled (docs/performance.md)."""
+    out = np.empty(z.size)
+    for k in range(z.size):
+        out[k] = abs(1.0 - _modal_response(z[k], law_poles, law_residues, law_offset)
+                     * _modal_response(z[k], plant_poles, plant_residues, plant_offset))
     return out
 
 
@@ -207,27 +215,31 @@ def _golden_minimum(lo, hi, xatol, law_poles, law_residues, law_offset, plant_po
     golden-section search to ``xatol`` (the bracket is the grid minimum's two neighbours, so
     it holds one minimum)."""
     ratio = (math.sqrt(5.0) - 1.0) / 2.0
-    point = np.empty(1)
+    point, at = np.empty(1), np.empty(1)
     a, b = lo, hi
     c, d = b - ratio * (b - a), a + ratio * (b - a)
     point[0] = c
-    fc = _modal_return_difference(point, law_poles, law_residues, law_offset, plant_poles,
+    at = _unit_points(point)
+    fc = _modal_return_difference(at, law_poles, law_residues, law_offset, plant_poles,
                                   plant_residues, plant_offset)[0]
     point[0] = d
-    fd = _modal_return_difference(point, law_poles, law_residues, law_offset, plant_poles,
+    at = _unit_points(point)
+    fd = _modal_return_difference(at, law_poles, law_residues, law_offset, plant_poles,
                                   plant_residues, plant_offset)[0]
     while b - a > xatol:
         if fc < fd:
             b, d, fd = d, c, fc
             c = b - ratio * (b - a)
             point[0] = c
-            fc = _modal_return_difference(point, law_poles, law_residues, law_offset,
+            at = _unit_points(point)
+            fc = _modal_return_difference(at, law_poles, law_residues, law_offset,
                                           plant_poles, plant_residues, plant_offset)[0]
         else:
             a, c, fc = c, d, fd
             d = a + ratio * (b - a)
             point[0] = d
-            fd = _modal_return_difference(point, law_poles, law_residues, law_offset,
+            at = _unit_points(point)
+            fd = _modal_return_difference(at, law_poles, law_residues, law_offset,
                                           plant_poles, plant_residues, plant_offset)[0]
     return (c, fc) if fc < fd else (d, fd)
 
@@ -236,24 +248,32 @@ def warm_up() -> None:
     """Compile (or load from numba's cache) the check's compiled part, so that the first
     decision does not pay for it."""
     form = (np.zeros(1, dtype=complex), np.ones(1, dtype=complex), 0j)
-    _modal_return_difference(np.ones(2), *form, *form)
+    _modal_return_difference(np.ones(2, dtype=complex), *form, *form)
     _golden_minimum(0.5, 1.0, 1e-3, *form, *form)
     _frequency_grid(np.array([0.5 + 0.5j]))
     _frequency_response(np.eye(2) * 0.5, np.ones(2), np.ones(2), 0.0, np.ones(2))
 
 
-def _frequency_grid(poles: np.ndarray) -> np.ndarray:
-    """A log grid over ``(0, pi]`` refined around every lightly damped pole's angle."""
+@functools.cache
+def _base_unit_points() -> np.ndarray:
+    """``e^{j theta}`` of the base grid, computed once: a third of the return difference's
+    cost was its ``cos`` and ``sin``."""
+    return _unit_points(_BASE_GRID)
+
+
+def _frequency_grid(poles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A log grid over ``(0, pi]`` refined around every lightly damped pole's angle, and its
+    unit points ``e^{j theta}`` (``_unit_points`` of it, the base grid's cached)."""
     return _grid_around(np.ascontiguousarray(poles, dtype=complex), _BASE_GRID,
-                        _POLE_GRID_OFFSETS)
+                        _base_unit_points(), _POLE_GRID_OFFSETS)
 
 
 @jit
-def _grid_around(poles, base, offsets):
-    """The sorted distinct points of ``base`` (sorted, within ``(0, pi]``) and, for each pole
-    at an angle in ``(0, pi)``, of ``angle + width * offsets`` (``width`` the pole's decay per
-    sample) within ``(0, pi]``: the poles' points sorted together, then merged into the
-    base's."""
+def _grid_around(poles, base, base_points, offsets):
+    """The sorted distinct points of ``base`` (sorted, within ``(0, pi]``, with its unit points
+    ``base_points``) and, for each pole at an angle in ``(0, pi)``, of ``angle + width *
+    offsets`` (``width`` the pole's decay per sample) within ``(0, pi]``: the poles' points
+    sorted together, then merged into the base's; and the unit points of the merged grid."""
     refined = np.empty(poles.size * offsets.size)
     n = 0
     for pole in poles:
@@ -263,25 +283,27 @@ def _grid_around(poles, base, offsets):
             refined[n:n + offsets.size] = angle + width * offsets
             n += offsets.size
     refined = np.sort(refined[:n])
-    return _merge_distinct(base, refined[(refined > 0.0) & (refined <= np.pi)])
+    refined = refined[(refined > 0.0) & (refined <= np.pi)]
+    return _merge_distinct(base, base_points, refined, _unit_points(refined))
 
 
 @jit
-def _merge_distinct(left, right):
-    """The sorted distinct values of two sorted arrays."""
+def _merge_distinct(left, left_points, right, right_points):
+    """The sorted distinct values of two sorted arrays, and the points that go with them."""
     out = np.empty(left.size + right.size)
+    points = np.empty(left.size + right.size, dtype=np.complex128)
     i = j = n = 0
     while i < left.size or j < right.size:
         if j == right.size or (i < left.size and left[i] <= right[j]):
-            value = left[i]
+            value, point = left[i], left_points[i]
             i += 1
         else:
-            value = right[j]
+            value, point = right[j], right_points[j]
             j += 1
         if n == 0 or value != out[n - 1]:
-            out[n] = value
+            out[n], points[n] = value, point
             n += 1
-    return out[:n]
+    return out[:n], points[:n]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -399,10 +421,10 @@ def check_plant_loop(scheme: str, params, plant: ModalPlant, daq: DaqChain, *,
 
     plant_poles, plant_form = _modal_form(a, chain.b_u, chain.c, 0.0)
     law_poles, law = _modal_form(a_c, b_c[:, 1], c_c, d_c[1])
-    theta = _frequency_grid(np.concatenate([plant_poles, law_poles, closed_poles]))
+    theta, unit_points = _frequency_grid(np.concatenate([plant_poles, law_poles, closed_poles]))
     modal = law is not None and plant_form is not None
     if modal:
-        distance = _modal_return_difference(theta, *law, *plant_form)
+        distance = _modal_return_difference(unit_points, *law, *plant_form)
     else:
         distance = np.abs(1.0 - _frequency_response(a_c, b_c[:, 1], c_c, d_c[1], theta)
                           * _frequency_response(a, chain.b_u, chain.c, 0.0, theta))
