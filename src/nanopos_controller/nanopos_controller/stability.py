@@ -215,7 +215,7 @@ def _golden_minimum(lo, hi, xatol, law_poles, law_residues, law_offset, plant_po
     golden-section search to ``xatol`` (the bracket is the grid minimum's two neighbours, so
     it holds one minimum)."""
     ratio = (math.sqrt(5.0) - 1.0) / 2.0
-    point, at = np.empty(1), np.empty(1)
+    point = np.empty(1)
     a, b = lo, hi
     c, d = b - ratio * (b - a), a + ratio * (b - a)
     point[0] = c
