@@ -222,5 +222,6 @@ def test_response_without_a_modal_form_is_the_solved_one(scheme):
     direct = np.array([c_c @ np.linalg.solve(np.exp(1j * t) * np.eye(a_c.shape[0]) - a_c,
                                              b_c[:, 1].astype(complex)) + d_c[1]
                        for t in theta])
-    np.testing.assert_allclose(stability._frequency_response(a_c, b_c[:, 1], c_c, d_c[1], theta),
+    np.testing.assert_allclose(stability._frequency_response(a_c, b_c[:, 1], c_c, d_c[1],
+                                                             stability._unit_points(theta)),
                                direct, rtol=1e-9)

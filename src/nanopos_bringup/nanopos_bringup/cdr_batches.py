@@ -16,7 +16,6 @@ count, aligned to 8 when it has elements, and its items.
 """
 from __future__ import annotations
 
-import struct
 from typing import NamedTuple
 
 import numpy as np
@@ -25,7 +24,6 @@ from nanopos_common import cdr
 
 __all__ = ["Field", "Layout", "sensor_layout", "estimate_layout", "read_batch", "Batch"]
 
-_U32 = struct.Struct("<I")
 
 
 class Field(NamedTuple):
@@ -66,7 +64,7 @@ class _Cursor:
 
     def _length(self) -> int:
         self._align(4)
-        (n,) = _U32.unpack_from(self.buf, self.pos)
+        (n,) = cdr.U32.unpack_from(self.buf, self.pos)
         self.prefixes.append((self.pos, 4))
         self.pos += 4
         return n

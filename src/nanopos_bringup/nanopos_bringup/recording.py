@@ -243,14 +243,8 @@ def _sensor(buf, index: int) -> tuple:
     """A SensorBlock: ``(time_s, block, first_sample, sample_time_s, mode, scheme, samples,
     reference, actuator_v, sensor_v)``, the arrays as their bytes (concatenated, then read
     by one ``numpy.frombuffer`` each, in ``_AxisBuilder.finish``)."""
-    cdr.check(buf)
-    time_s, pos = _header(buf, 4)
-    (block, first, sample_time_s, mode, n), pos = cdr.fixed(cdr.SENSOR_FIXED, 8, buf, pos)
-    scheme, pos = str(buf[pos:pos + n - 1], "utf-8"), pos + n
-    _, reference, pos = cdr.float64_bytes(buf, pos)
-    _, actuator_v, pos = cdr.float64_bytes(buf, pos)
-    samples, sensor_v, _ = cdr.float64_bytes(buf, pos)
-    return (time_s, block, first, sample_time_s, mode, scheme, samples, reference, actuator_v,
+    sec, nanosec, *fields, reference, actuator_v, sensor_v = cdr.sensor_block_parts(buf)
+    return (seconds(Stamp(sec, nanosec)), *fields, len(sensor_v) // 8, reference, actuator_v,
             sensor_v)
 
 

@@ -35,11 +35,11 @@ import numpy as np
 from .stamps import stamp_parts
 
 __all__ = ["SensorBlockFields", "EstimateFields", "ModeFields", "read_sensor_block",
-           "write_sensor_block", "read_estimate", "estimate_block_converged", "write_estimate",
-           "read_mode", "write_mode",
-           "check", "fixed", "header", "string", "strings", "float64_bytes", "float64s",
-           "estimate_at", "U32", "U64", "F64", "HEADER_HEAD", "SENSOR_FIXED", "BLOCK_MODE",
-           "ESTIMATE_FIXED", "MODE_FIXED"]
+           "write_sensor_block", "sensor_block_parts", "read_estimate",
+           "estimate_block_converged", "write_estimate", "read_mode", "write_mode", "check",
+           "fixed", "header", "string", "strings", "float64_bytes", "float64s", "estimate_at",
+           "U32", "U64", "F64", "HEADER_HEAD", "SENSOR_FIXED", "BLOCK_MODE", "ESTIMATE_FIXED",
+           "MODE_FIXED"]
 
 _ENCAPSULATION = b"\x00\x01\x00\x00"
 
@@ -162,17 +162,26 @@ def float64s(data, pos: int) -> tuple[np.ndarray, int]:
     return np.frombuffer(items, "<f8", count), pos
 
 
-def read_sensor_block(data) -> SensorBlockFields:
-    """The fields of a serialised ``SensorBlock`` (what a ``raw=True`` subscription gives)."""
+def sensor_block_parts(data) -> tuple:
+    """A serialised ``SensorBlock`` as ``(sec, nanosec, block, first_sample, sample_time_s,
+    mode, scheme, reference, actuator_v, sensor_v)``, each sample array as its bytes (slices
+    of ``data``)."""
     check(data)
     sec, nanosec, pos = header(data, 4)
     (block, first_sample, sample_time_s, mode, length), pos = fixed(SENSOR_FIXED, 8, data, pos)
     scheme, pos = str(data[pos:pos + length - 1], "utf-8"), pos + length
-    reference, pos = float64s(data, pos)
-    actuator_v, pos = float64s(data, pos)
-    sensor_v, _ = float64s(data, pos)
-    return SensorBlockFields(sec, nanosec, block, first_sample, sample_time_s, mode, scheme,
-                             reference.copy(), actuator_v.copy(), sensor_v.copy())
+    _, reference, pos = float64_bytes(data, pos)
+    _, actuator_v, pos = float64_bytes(data, pos)
+    _, sensor_v, _ = float64_bytes(data, pos)
+    return (sec, nanosec, block, first_sample, sample_time_s, mode, scheme, reference,
+            actuator_v, sensor_v)
+
+
+def read_sensor_block(data) -> SensorBlockFields:
+    """The fields of a serialised ``SensorBlock`` (what a ``raw=True`` subscription gives)."""
+    *scalars, reference, actuator_v, sensor_v = sensor_block_parts(data)
+    return SensorBlockFields(*scalars, *(np.frombuffer(items, "<f8").copy()
+                                         for items in (reference, actuator_v, sensor_v)))
 
 
 def estimate_at(data, pos: int) -> tuple[EstimateFields, int]:

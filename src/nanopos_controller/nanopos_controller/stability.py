@@ -101,27 +101,27 @@ def _check_settings(sample_time_s: float, min_modulus_margin: float) -> None:
 _MAX_EIGENVECTOR_CONDITION = 1e8  # above it the modal form loses digits: solve per frequency
 
 
-def _frequency_response(a, b, c, d, theta):
-    """``c (e^{j theta} I - a)^{-1} b + d`` for each ``theta`` (``b`` a column): the loop's
-    response where ``a`` has no modal form."""
+def _frequency_response(a, b, c, d, unit_points):
+    """``c (z I - a)^{-1} b + d`` at each unit point ``z = e^{j theta}`` (``b`` a column): the
+    loop's response where ``a`` has no modal form."""
     a = np.asarray(a, dtype=float)
     if a.shape[0] == 0:
-        return np.full(theta.shape, complex(d))
+        return np.full(unit_points.shape, complex(d))
     return _solved_response(a, np.asarray(b, dtype=float), np.asarray(c, dtype=float),
-                            complex(d), np.asarray(theta, dtype=float))
+                            complex(d), np.asarray(unit_points, dtype=np.complex128))
 
 
 @jit
-def _solved_response(a, b, c, d, theta):
-    """``c (z I - a)^{-1} b + d`` at ``z = e^{j theta}``, one Gaussian elimination with
+def _solved_response(a, b, c, d, unit_points):
+    """``c (z I - a)^{-1} b + d`` at each unit point ``z``, one Gaussian elimination with
     partial pivoting per frequency; compiled (a quarter of the time of one batched LAPACK
     solve over the grid for PPF's 6-state law, docs/performance.md)."""
     n = a.shape[0]
-    out = np.empty(theta.size, dtype=np.complex128)
+    out = np.empty(unit_points.size, dtype=np.complex128)
     m = np.empty((n, n), dtype=np.complex128)
     x = np.empty(n, dtype=np.complex128)
-    for k in range(theta.size):
-        z = complex(math.cos(theta[k]), math.sin(theta[k]))
+    for k in range(unit_points.size):
+        z = unit_points[k]
         for i in range(n):
             for j in range(n):
                 m[i, j] = -a[i, j]
@@ -187,24 +187,39 @@ def _modal_response(z, poles, residues, offset):
 
 
 @jit
+def _unit_point(theta):
+    """``e^{j theta}`` as ``cos`` and ``sin``: the one place the check computes it, so that a
+    point kept with the base grid equals one computed anew."""
+    return complex(math.cos(theta), math.sin(theta))
+
+
+@jit
 def _unit_points(theta):
-    """``e^{j theta}`` at each ``theta``, as ``cos`` and ``sin``: the one place the check
-    computes them, so that a point cached with the base grid equals one computed anew."""
+    """``_unit_point`` of each ``theta``."""
     out = np.empty(theta.size, dtype=np.complex128)
     for k in range(theta.size):
-        out[k] = complex(math.cos(theta[k]), math.sin(theta[k]))
+        out[k] = _unit_point(theta[k])
     return out
 
 
 @jit
-def _modal_return_difference(z, law_poles, law_residues, law_offset, plant_poles,
+def _modal_difference(z, law_poles, law_residues, law_offset, plant_poles, plant_residues,
+                      plant_offset):
+    """``|1 - K_y(z) P(z)|`` at one unit point ``z``, both in modal form."""
+    return abs(1.0 - _modal_response(z, law_poles, law_residues, law_offset)
+               * _modal_response(z, plant_poles, plant_residues, plant_offset))
+
+
+@jit
+def _modal_return_difference(unit_points, law_poles, law_residues, law_offset, plant_poles,
                              plant_residues, plant_offset):
-    """``|1 - K_y(z) P(z)|`` at each unit point ``z = e^{j theta}``, both in modal form;
-    compiled (docs/performance.md)."""
-    out = np.empty(z.size)
-    for k in range(z.size):
-        out[k] = abs(1.0 - _modal_response(z[k], law_poles, law_residues, law_offset)
-                     * _modal_response(z[k], plant_poles, plant_residues, plant_offset))
+    """``_modal_difference`` at each unit point, written out in the loop (a call per point made
+    an IRC decision 16 % slower); compiled (docs/performance.md)."""
+    out = np.empty(unit_points.size)
+    for k in range(unit_points.size):
+        z = unit_points[k]
+        out[k] = abs(1.0 - _modal_response(z, law_poles, law_residues, law_offset)
+                     * _modal_response(z, plant_poles, plant_residues, plant_offset))
     return out
 
 
@@ -214,33 +229,21 @@ def _golden_minimum(lo, hi, xatol, law_poles, law_residues, law_offset, plant_po
     """``(theta, |1 - K_y P|)`` at the smallest return difference on ``[lo, hi]``, by
     golden-section search to ``xatol`` (the bracket is the grid minimum's two neighbours, so
     it holds one minimum)."""
+    forms = (law_poles, law_residues, law_offset, plant_poles, plant_residues, plant_offset)
     ratio = (math.sqrt(5.0) - 1.0) / 2.0
-    point = np.empty(1)
     a, b = lo, hi
     c, d = b - ratio * (b - a), a + ratio * (b - a)
-    point[0] = c
-    at = _unit_points(point)
-    fc = _modal_return_difference(at, law_poles, law_residues, law_offset, plant_poles,
-                                  plant_residues, plant_offset)[0]
-    point[0] = d
-    at = _unit_points(point)
-    fd = _modal_return_difference(at, law_poles, law_residues, law_offset, plant_poles,
-                                  plant_residues, plant_offset)[0]
+    fc = _modal_difference(_unit_point(c), *forms)
+    fd = _modal_difference(_unit_point(d), *forms)
     while b - a > xatol:
         if fc < fd:
             b, d, fd = d, c, fc
             c = b - ratio * (b - a)
-            point[0] = c
-            at = _unit_points(point)
-            fc = _modal_return_difference(at, law_poles, law_residues, law_offset,
-                                          plant_poles, plant_residues, plant_offset)[0]
+            fc = _modal_difference(_unit_point(c), *forms)
         else:
             a, c, fc = c, d, fd
             d = a + ratio * (b - a)
-            point[0] = d
-            at = _unit_points(point)
-            fd = _modal_return_difference(at, law_poles, law_residues, law_offset,
-                                          plant_poles, plant_residues, plant_offset)[0]
+            fd = _modal_difference(_unit_point(d), *forms)
     return (c, fc) if fc < fd else (d, fd)
 
 
@@ -251,7 +254,7 @@ def warm_up() -> None:
     _modal_return_difference(np.ones(2, dtype=complex), *form, *form)
     _golden_minimum(0.5, 1.0, 1e-3, *form, *form)
     _frequency_grid(np.array([0.5 + 0.5j]))
-    _frequency_response(np.eye(2) * 0.5, np.ones(2), np.ones(2), 0.0, np.ones(2))
+    _frequency_response(np.eye(2) * 0.5, np.ones(2), np.ones(2), 0.0, np.ones(2, dtype=complex))
 
 
 @functools.cache
@@ -426,8 +429,8 @@ def check_plant_loop(scheme: str, params, plant: ModalPlant, daq: DaqChain, *,
     if modal:
         distance = _modal_return_difference(unit_points, *law, *plant_form)
     else:
-        distance = np.abs(1.0 - _frequency_response(a_c, b_c[:, 1], c_c, d_c[1], theta)
-                          * _frequency_response(a, chain.b_u, chain.c, 0.0, theta))
+        distance = np.abs(1.0 - _frequency_response(a_c, b_c[:, 1], c_c, d_c[1], unit_points)
+                          * _frequency_response(a, chain.b_u, chain.c, 0.0, unit_points))
     i = int(np.argmin(distance))
     lo, hi = theta[max(i - 1, 0)], theta[min(i + 1, theta.size - 1)]
     best_theta, modulus_margin = float(theta[i]), float(distance[i])
@@ -439,9 +442,10 @@ def check_plant_loop(scheme: str, params, plant: ModalPlant, daq: DaqChain, *,
     elif hi > lo:    # no modal form: two rounds of a dense local grid, solved per frequency
         for _ in range(2):
             local = np.linspace(lo, hi, _LOCAL_GRID_POINTS)
+            local_points = _unit_points(local)
             local_distance = np.abs(
-                1.0 - _frequency_response(a_c, b_c[:, 1], c_c, d_c[1], local)
-                * _frequency_response(a, chain.b_u, chain.c, 0.0, local))
+                1.0 - _frequency_response(a_c, b_c[:, 1], c_c, d_c[1], local_points)
+                * _frequency_response(a, chain.b_u, chain.c, 0.0, local_points))
             j = int(np.argmin(local_distance))
             if local_distance[j] < modulus_margin:
                 best_theta, modulus_margin = float(local[j]), float(local_distance[j])
