@@ -199,6 +199,7 @@ def _reference_grid(poles):
 @pytest.mark.parametrize("poles", [
     np.array([0.99 * np.exp(1j * a) for a in np.linspace(0.05, 2.5, 8)] + [0.9, -0.5, 0.0]),
     np.array([np.exp(0.3j), np.exp(0.3j), 1.0 + 0j]),        # repeated, on the unit circle
+    np.array([0.98 * np.exp(0.7j), 0.98 * np.exp(-0.7j), 0.95 * np.exp(-0.2j)]),  # conjugates
     np.zeros(0, dtype=complex),
 ])
 def test_compiled_grid_is_the_unique_of_its_pieces(poles):
@@ -207,6 +208,25 @@ def test_compiled_grid_is_the_unique_of_its_pieces(poles):
     np.testing.assert_array_equal(theta, _reference_grid(poles))
     np.testing.assert_array_equal(unit_points, stability._unit_points(theta))
     np.testing.assert_allclose(unit_points, np.exp(1j * theta), rtol=0, atol=1e-15)
+
+
+def test_return_difference_over_the_grid_is_the_per_point_one():
+    """The grid's vectorised loop gives, bit for bit, what the golden search computes at one
+    point, and both are ``|1 - K_y P|`` of the modal sums to rounding."""
+    rng = np.random.default_rng(3)
+    forms = []
+    for n in (3, 6):
+        poles = 0.999 * np.exp(1j * rng.uniform(-np.pi, np.pi, n)) * rng.uniform(0.5, 1.0, n)
+        residues = rng.normal(size=n) + 1j * rng.normal(size=n)
+        forms.append((poles, residues, complex(rng.normal())))
+    theta = np.sort(rng.uniform(1e-5, np.pi, 3001))
+    points = stability._unit_points(theta)
+    grid = stability._modal_return_difference(points, *forms[0], *forms[1])
+    one_by_one = np.array([stability._modal_difference(z, *forms[0], *forms[1])
+                           for z in points])
+    np.testing.assert_array_equal(grid, one_by_one)
+    law, plant = ((np.sum(r / (points[:, None] - p), axis=1) + d) for p, r, d in forms)
+    np.testing.assert_allclose(grid, np.abs(1.0 - law * plant), rtol=1e-11)
 
 
 @pytest.mark.parametrize("scheme", ["ppf", "anf"])

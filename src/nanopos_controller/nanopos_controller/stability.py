@@ -178,12 +178,31 @@ def _modal_form(a, b, c, d):
 
 
 @jit
+def _modal_term(z, pole, residue):
+    """``residue / (z - pole)`` as ``residue conj(w) / |w|^2``, ``w = z - pole``: the division
+    written out, so that the grid's loop over points compiles to vector instructions
+    (numba's complex division branches per point)."""
+    wr, wi = z.real - pole.real, z.imag - pole.imag
+    inverse = 1.0 / (wr * wr + wi * wi)
+    return complex((residue.real * wr + residue.imag * wi) * inverse,
+                   (residue.imag * wr - residue.real * wi) * inverse)
+
+
+@jit
 def _modal_response(z, poles, residues, offset):
-    """``sum_i r_i / (z - p_i) + offset`` at one point ``z``."""
+    """``sum_i r_i / (z - p_i) + offset`` at one point ``z``, the terms added in pole order."""
     total = offset
     for i in range(poles.size):
-        total += residues[i] / (z - poles[i])
+        total += _modal_term(z, poles[i], residues[i])
     return total
+
+
+@jit
+def _difference(response):
+    """``|1 - response|`` as the square root of the sum of squares (``abs`` calls ``hypot``,
+    which does not vectorise)."""
+    real, imag = 1.0 - response.real, -response.imag
+    return math.sqrt(real * real + imag * imag)
 
 
 @jit
@@ -206,20 +225,32 @@ def _unit_points(theta):
 def _modal_difference(z, law_poles, law_residues, law_offset, plant_poles, plant_residues,
                       plant_offset):
     """``|1 - K_y(z) P(z)|`` at one unit point ``z``, both in modal form."""
-    return abs(1.0 - _modal_response(z, law_poles, law_residues, law_offset)
-               * _modal_response(z, plant_poles, plant_residues, plant_offset))
+    return _difference(_modal_response(z, law_poles, law_residues, law_offset)
+                       * _modal_response(z, plant_poles, plant_residues, plant_offset))
+
+
+@jit
+def _modal_responses(unit_points, poles, residues, offset):
+    """``_modal_response`` at each unit point, pole by pole over all the points (each point's
+    terms are added in the same order as ``_modal_response`` adds them: equal bit for bit)."""
+    out = np.full(unit_points.size, offset)
+    for i in range(poles.size):
+        pole, residue = poles[i], residues[i]
+        for k in range(unit_points.size):
+            out[k] += _modal_term(unit_points[k], pole, residue)
+    return out
 
 
 @jit
 def _modal_return_difference(unit_points, law_poles, law_residues, law_offset, plant_poles,
                              plant_residues, plant_offset):
-    """``_modal_difference`` at each unit point, written out in the loop (a call per point made
-    an IRC decision 16 % slower); compiled (docs/performance.md)."""
+    """``_modal_difference`` at each unit point (equal to it bit for bit); compiled, its loops
+    over the points vectorised (docs/performance.md)."""
+    law = _modal_responses(unit_points, law_poles, law_residues, law_offset)
+    plant = _modal_responses(unit_points, plant_poles, plant_residues, plant_offset)
     out = np.empty(unit_points.size)
     for k in range(unit_points.size):
-        z = unit_points[k]
-        out[k] = abs(1.0 - _modal_response(z, law_poles, law_residues, law_offset)
-                     * _modal_response(z, plant_poles, plant_residues, plant_offset))
+        out[k] = _difference(law[k] * plant[k])
     return out
 
 
@@ -275,16 +306,26 @@ def _frequency_grid(poles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def _grid_around(poles, base, base_points, offsets):
     """The sorted distinct points of ``base`` (sorted, within ``(0, pi]``, with its unit points
     ``base_points``) and, for each pole at an angle in ``(0, pi)``, of ``angle + width *
-    offsets`` (``width`` the pole's decay per sample) within ``(0, pi]``: the poles' points
+    offsets`` (``width`` the pole's decay per sample) within ``(0, pi]``, once for poles of
+    the same angle and magnitude (a conjugate pair, a repeated pole): the poles' points
     sorted together, then merged into the base's; and the unit points of the merged grid."""
     refined = np.empty(poles.size * offsets.size)
-    n = 0
+    angles, magnitudes = np.empty(poles.size), np.empty(poles.size)
+    n = kept = 0
     for pole in poles:
-        angle = abs(np.angle(pole))
-        if 0.0 < angle < np.pi and abs(pole) > 0.0:
-            width = max(-math.log(abs(pole)), 1e-9)
-            refined[n:n + offsets.size] = angle + width * offsets
-            n += offsets.size
+        angle, magnitude = abs(np.angle(pole)), abs(pole)
+        if not (0.0 < angle < np.pi and magnitude > 0.0):
+            continue
+        repeated = False      # a conjugate (or a repeated pole) gives the same points again
+        for i in range(kept):
+            repeated = repeated or (angles[i] == angle and magnitudes[i] == magnitude)
+        if repeated:
+            continue
+        angles[kept], magnitudes[kept] = angle, magnitude
+        kept += 1
+        width = max(-math.log(magnitude), 1e-9)
+        refined[n:n + offsets.size] = angle + width * offsets
+        n += offsets.size
     refined = np.sort(refined[:n])
     refined = refined[(refined > 0.0) & (refined <= np.pi)]
     return _merge_distinct(base, base_points, refined, _unit_points(refined))
