@@ -23,9 +23,9 @@ from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
 from mcap.records import Channel, Schema
-from mcap.writer import CompressionType, Writer
 from mcap_ros2.decoder import DecoderFactory
 
+from .mcap_writer import MCAP_MAGIC, McapWriter
 from .message_definitions import starts_with_stamp
 from .rosbag2_format import (
     MESSAGE_ENCODING,
@@ -72,8 +72,7 @@ class BagWriter:
         self.folder.mkdir(parents=True, exist_ok=True)
         self.path = self.folder / f"{self.folder.name}.mcap"
         self._file = open(self.path, "wb")
-        self._writer = Writer(self._file, chunk_size=_CHUNK_BYTES,
-                              compression=CompressionType.NONE)
+        self._writer = McapWriter(self._file, chunk_bytes=_CHUNK_BYTES)
         self._writer.start(profile=PROFILE, library="nanopos")
         self._schemas: dict[str, int] = {}
         self.topics: dict[str, TopicInfo] = {}
@@ -98,8 +97,7 @@ class BagWriter:
     def write(self, topic: str, data: bytes, receive_time_ns: int) -> None:
         info = self.topics[topic]
         log_ns = header_stamp_ns(data) if info.stamped and len(data) >= 12 else receive_time_ns
-        self._writer.add_message(info.channel_id, log_time=log_ns, data=data,
-                                 publish_time=log_ns, sequence=info.count)
+        self._writer.add_message(info.channel_id, log_ns, data, log_ns, info.count)
         info.count += 1
         self._first_ns = log_ns if self._first_ns is None else min(self._first_ns, log_ns)
         self._last_ns = max(self._last_ns, log_ns)
@@ -174,7 +172,6 @@ def resolve_recording(path: pathlib.Path | str) -> pathlib.Path:
                      "holding one")
 
 
-MCAP_MAGIC = b"\x89MCAP0\r\n"
 _RECORD_HEAD = struct.Struct("<BQ")           # opcode, content length
 _MESSAGE_HEAD = struct.Struct("<HIQQ")        # channel id, sequence, log time, publish time
 _CHUNK_HEAD = struct.Struct("<QQQII")         # start/end time, size, crc, compression length
