@@ -24,7 +24,14 @@ second floor moves them as typed messages (refilled, one per topic), as the grap
 for comparison. Both are measured between each pair's two launches (the least of three runs
 each) and the ratios are taken pair by pair, since the machine's speed drifts between pairs.
 ``--supervisor`` adds a POEDM supervisor to the scenario, and to the floor a supervisor that
-reads the sensor and the estimate and answers each block with a ``SupervisorMode``. The
+reads the sensor and the estimate and answers each block with a ``SupervisorMode``.
+
+The work alone: each pair also runs the scenario through ``nanopos_bringup.pipeline`` in this
+process (the sample loop, the estimator, the controller's decisions and the supervisor as the
+nodes run them, with no ROS, no messages and no recording), long minus short. Its CPU per block
+over the bytes floor is what the ratio target would have to leave room for (0.3 of the floor
+for all of the nanopos code, its glue to rclpy included); the decisions' and the estimator's
+parts are timed by wrapping ``retune.decide`` and ``BlockEstimator.answer`` for these runs. The
 machine and its load are printed; tests never assert these figures (docs/performance.md).
 """
 from __future__ import annotations
@@ -242,6 +249,50 @@ def rclpy_floor(n_blocks: int, per_block: dict, block_size: int, supervisor: boo
     return cpu_s / n_blocks
 
 
+def pipeline_work_us(scenario: pathlib.Path, long_s: float,
+                     short_s: float) -> dict[str, float]:
+    """CPU per block of the run's own work with no ROS at all: the same scenario through
+    ``nanopos_bringup.pipeline`` (the sample loop, the estimator, the controller's decisions,
+    the supervisor; no messages, no recording), long minus short over the extra blocks;
+    ``total``, and the parts spent in ``retune.decide`` and ``BlockEstimator.answer``
+    (timed by wrapping them for these runs)."""
+    from nanopos_bringup.pipeline import run_pipeline
+    from nanopos_bringup.scenario import load_scenario
+    from nanopos_controller import retune
+    from nanopos_estimator.block_answers import BlockEstimator
+    spent = {"decisions": 0.0, "estimator": 0.0}
+
+    def timed(part, function):
+        def call(*args, **kwargs):
+            start = time.process_time()
+            try:
+                return function(*args, **kwargs)
+            finally:
+                spent[part] += time.process_time() - start
+        return call
+
+    decide, answer = retune.decide, BlockEstimator.answer
+    retune.decide = timed("decisions", decide)
+    BlockEstimator.answer = timed("estimator", answer)
+    try:
+        loaded = load_scenario(scenario)
+        runs = {}
+        for duration_s in (short_s, long_s, short_s):   # the first run loads compiled code
+            spent.update(decisions=0.0, estimator=0.0)
+            start = time.process_time()
+            blocks = len(run_pipeline(loaded.with_duration(duration_s)).answers)
+            runs[duration_s] = (time.process_time() - start, blocks, dict(spent))
+    finally:
+        retune.decide, BlockEstimator.answer = decide, answer
+    (long_cpu, long_blocks, long_parts), (short_cpu, short_blocks, short_parts) = \
+        runs[long_s], runs[short_s]
+    extra = long_blocks - short_blocks
+    out = {"total": 1e6 * (long_cpu - short_cpu) / extra}
+    for part in spent:
+        out[part] = 1e6 * (long_parts[part] - short_parts[part]) / extra
+    return out
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--repeats", type=int, default=3, help="pairs of launches")
@@ -256,6 +307,7 @@ def main() -> int:
     rtfs, cpus = [], []
     floors = {"bytes": [], "typed": []}
     ratios = {"bytes": [], "typed": []}
+    work_ratios = []
     with tempfile.TemporaryDirectory(prefix="nanopos-bench-") as tmp:
         folder = pathlib.Path(tmp)
         scenario = scenario_file(folder, args.supervisor)
@@ -275,15 +327,22 @@ def main() -> int:
             blocks = per_block["blocks"] - traffic(folder / f"short{i}")["blocks"]
             rtf = (args.long - args.short) / (long_wall - short_wall)
             cpu_us = 1e6 * (long_cpu - short_cpu) / blocks
+            work = pipeline_work_us(scenario, args.long, args.short)
+            work_us = work["total"]
             rtfs.append(rtf)
             cpus.append(cpu_us)
             for kind, us in floor_us.items():
                 floors[kind].append(us)
                 ratios[kind].append(cpu_us / us)
+            work_ratios.append(work_us / floor_us["bytes"])
             print(f"  pair {i + 1}: {args.long:g} s in {long_wall:.2f} s wall, {args.short:g} s "
                   f"in {short_wall:.2f} s: RTF {rtf:.2f}, {cpu_us:.0f} us CPU a block; floor "
                   f"{floor_us['bytes']:.0f} us as bytes (ratio {cpu_us / floor_us['bytes']:.2f}),"
-                  f" {floor_us['typed']:.0f} us typed ({cpu_us / floor_us['typed']:.2f})")
+                  f" {floor_us['typed']:.0f} us typed ({cpu_us / floor_us['typed']:.2f}); the "
+                  f"work alone, no ROS, {work_us:.0f} us ({work_us / floor_us['bytes']:.2f} x "
+                  f"the bytes floor: decisions {work['decisions']:.0f}, estimator "
+                  f"{work['estimator']:.0f}, the rest "
+                  f"{work_us - work['decisions'] - work['estimator']:.0f})")
     graph = "processes" if args.processes else "composed"
     target = TARGET_RTF_SUPERVISOR if args.supervisor else TARGET_RTF
     rtf = statistics.median(rtfs)
@@ -303,6 +362,11 @@ def main() -> int:
               + (f"; target <= {TARGET_FLOOR_RATIO:g}: "
                  f"{'met' if ratio <= TARGET_FLOOR_RATIO else 'NOT met'}" if kind == "bytes"
                  else ""))
+    work = statistics.median(work_ratios)
+    print(f"  the run's own work with no ROS (nanopos_bringup.pipeline: sample loop, estimator, "
+          f"decisions{', supervisor' if args.supervisor else ''}): median {work:.2f} x the bytes "
+          f"floor (min {min(work_ratios):.2f}, max {max(work_ratios):.2f}), where the ratio "
+          f"target leaves {TARGET_FLOOR_RATIO - 1:.2f} x it for all of the nanopos code")
     print(f"  {load()}")
     return 0
 
