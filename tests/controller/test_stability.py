@@ -229,6 +229,21 @@ def test_return_difference_over_the_grid_is_the_per_point_one():
     np.testing.assert_allclose(grid, np.abs(1.0 - law * plant), rtol=1e-11)
 
 
+def test_a_return_difference_that_is_not_finite_is_refused(monkeypatch):
+    """A law or stage pole that falls on a grid point makes the return difference NaN there
+    (0 / 0 in the written-out division); the check refuses rather than take NaN as a margin."""
+    real = stability._modal_return_difference
+
+    def with_a_nan(*args):
+        out = real(*args)
+        out[len(out) // 2] = math.nan
+        return out
+
+    monkeypatch.setattr(stability, "_modal_return_difference", with_a_nan)
+    verdict = _check(_params(X_MODE), X_MODE)
+    assert not verdict.stable and "not computable" in verdict.reason
+
+
 @pytest.mark.parametrize("scheme", ["ppf", "anf"])
 def test_response_without_a_modal_form_is_the_solved_one(scheme):
     """PPF's and the adaptive notch's laws have delay states (no modal form): their response

@@ -492,6 +492,10 @@ def check_plant_loop(scheme: str, params, plant: ModalPlant, daq: DaqChain, *,
                 best_theta, modulus_margin = float(local[j]), float(local_distance[j])
             lo, hi = local[max(j - 1, 0)], local[min(j + 1, local.size - 1)]
     margin_hz = best_theta / (2.0 * math.pi * sample_time_s)
+    if not math.isfinite(modulus_margin):     # a pole on a grid point: refused, not guessed
+        return StabilityVerdict(False, spectral_radius, math.nan, margin_hz,
+                                f"modulus margin not computable: the return difference is "
+                                f"{modulus_margin} at {margin_hz:.0f} Hz")
     if modulus_margin < min_modulus_margin:
         return StabilityVerdict(False, spectral_radius, modulus_margin, margin_hz,
                                 f"modulus margin {modulus_margin:.3f} at {margin_hz:.0f} Hz is "
