@@ -93,23 +93,9 @@ def test_sensor_block_written_reads_back_in_rclpy(seed):
 
 
 @pytest.mark.parametrize("seed", SEEDS)
-def test_estimate_read_from_rclpy_bytes(seed):
-    msg = _estimate_message(_estimate_values(seed))
-    _assert_same(cdr.read_estimate(serialize_message(msg)), msg)
-
-
-@pytest.mark.parametrize("seed", SEEDS)
 def test_estimate_block_and_flag_read_from_rclpy_bytes(seed):
     msg = _estimate_message(_estimate_values(seed))
     assert cdr.estimate_block_converged(serialize_message(msg)) == (msg.block, msg.converged)
-
-
-@pytest.mark.parametrize("seed", SEEDS)
-def test_estimate_written_reads_back_in_rclpy(seed):
-    values = _estimate_values(seed)
-    decoded = deserialize_message(cdr.write_estimate(**values), ParameterEstimate)
-    expected = _estimate_message(values)
-    assert decoded == expected
 
 
 def _mode_values(seed: int) -> dict:
@@ -129,16 +115,28 @@ def _mode_message(values: dict) -> SupervisorMode:
     return msg
 
 
-@pytest.mark.parametrize("seed", SEEDS)
-def test_mode_read_from_rclpy_bytes(seed):
-    msg = _mode_message(_mode_values(seed))
-    _assert_same(cdr.read_mode(serialize_message(msg)), msg)
+# the estimate and the mode: values, message, cdr's reader and writer, the message type
+SCALAR_MESSAGES = {
+    "estimate": (_estimate_values, _estimate_message, cdr.read_estimate, cdr.write_estimate,
+                 ParameterEstimate),
+    "mode": (_mode_values, _mode_message, cdr.read_mode, cdr.write_mode, SupervisorMode),
+}
 
 
+@pytest.mark.parametrize("kind", SCALAR_MESSAGES)
 @pytest.mark.parametrize("seed", SEEDS)
-def test_mode_written_reads_back_in_rclpy(seed):
-    values = _mode_values(seed)
-    assert deserialize_message(cdr.write_mode(**values), SupervisorMode) == _mode_message(values)
+def test_read_from_rclpy_bytes(kind, seed):
+    values_of, message_of, read, _, _ = SCALAR_MESSAGES[kind]
+    msg = message_of(values_of(seed))
+    _assert_same(read(serialize_message(msg)), msg)
+
+
+@pytest.mark.parametrize("kind", SCALAR_MESSAGES)
+@pytest.mark.parametrize("seed", SEEDS)
+def test_written_reads_back_in_rclpy(kind, seed):
+    values_of, message_of, _, write, message_type = SCALAR_MESSAGES[kind]
+    values = values_of(seed)
+    assert deserialize_message(write(**values), message_type) == message_of(values)
 
 
 @pytest.mark.parametrize("read", [cdr.read_sensor_block, cdr.read_estimate,

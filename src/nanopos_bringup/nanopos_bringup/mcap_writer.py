@@ -54,6 +54,14 @@ _FOOTER_HEAD = struct.Struct("<BQQQ")     # opcode, length, summary start, summa
 _FOOTER_CONTENT_BYTES = 8 + 8 + 4
 
 
+def _encoded(*records) -> bytes:
+    """The records' bytes, encoded by ``mcap.records``."""
+    builder = RecordBuilder()
+    for record in records:
+        record.write(builder)
+    return builder.end()
+
+
 class McapWriter:
     """Writes an uncompressed, chunked, indexed MCAP file to ``stream`` (which it does not
     close). Call ``start`` first and ``finish`` last."""
@@ -76,10 +84,7 @@ class McapWriter:
         self._index: dict[int, list[tuple[int, int]]] = {}
 
     def _write_records(self, *records) -> None:
-        builder = RecordBuilder()
-        for record in records:
-            record.write(builder)
-        self._stream.write(builder.end())
+        self._stream.write(_encoded(*records))
 
     def start(self, profile: str, library: str) -> None:
         self._stream.write(MCAP_MAGIC)
@@ -101,9 +106,7 @@ class McapWriter:
         return channel.id
 
     def _add_to_chunk(self, record) -> None:
-        builder = RecordBuilder()
-        record.write(builder)
-        self._chunk += builder.end()
+        self._chunk += _encoded(record)
 
     def add_message(self, channel_id: int, log_time_ns: int, data: bytes, publish_time_ns: int,
                     sequence: int) -> None:
@@ -135,9 +138,7 @@ class McapWriter:
         chunk = Chunk(message_start_time=self._chunk_start_ns,
                       message_end_time=self._chunk_end_ns, uncompressed_size=len(data),
                       uncompressed_crc=zlib.crc32(data), compression="", data=data)
-        builder = RecordBuilder()
-        chunk.write(builder)
-        chunk_record = builder.end()
+        chunk_record = _encoded(chunk)
         chunk_offset = self._stream.tell()
         builder = RecordBuilder()
         index_offsets = {}

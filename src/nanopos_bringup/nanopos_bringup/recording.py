@@ -27,6 +27,7 @@ import gc
 import math
 import pathlib
 import struct
+import typing
 from typing import NamedTuple
 
 import numpy as np
@@ -71,23 +72,12 @@ class TruthRecord(NamedTuple):
     reason: str
 
 
-class EstimateRecord(NamedTuple):
-    """An ``estimate`` message (ParameterEstimate), or the estimate a tuning came from."""
-
-    index: int
-    time_s: float
-    block: int
-    mode: int
-    method: str
-    converged: bool
-    omega_n_rad_s: float
-    sigma: float
-    zeta: float
-    convergence_ratio: float
-    operation_time_s: float
-    restarts: int
-    forgetting_factor: float
-    reason: str
+EstimateRecord = NamedTuple("EstimateRecord", [
+    ("index", int), ("time_s", float),
+    *list(typing.get_type_hints(cdr.EstimateFields).items())[2:]])
+EstimateRecord.__doc__ = """An ``estimate`` message (ParameterEstimate), or the estimate a tuning
+came from: its position and time, then the message's fields as ``cdr.EstimateFields`` reads
+them after the stamp (one list of the message's fields, the reader's)."""
 
 
 class TuningRecord(NamedTuple):

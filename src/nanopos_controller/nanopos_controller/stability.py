@@ -316,11 +316,8 @@ def _grid_around(poles, base, base_points, offsets):
         angle, magnitude = abs(np.angle(pole)), abs(pole)
         if not (0.0 < angle < np.pi and magnitude > 0.0):
             continue
-        repeated = False      # a conjugate (or a repeated pole) gives the same points again
-        for i in range(kept):
-            repeated = repeated or (angles[i] == angle and magnitudes[i] == magnitude)
-        if repeated:
-            continue
+        if np.any((angles[:kept] == angle) & (magnitudes[:kept] == magnitude)):
+            continue      # a conjugate (or a repeated pole) gives the same points again
         angles[kept], magnitudes[kept] = angle, magnitude
         kept += 1
         width = max(-math.log(magnitude), 1e-9)
