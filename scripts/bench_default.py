@@ -30,9 +30,11 @@ The work alone: each pair also runs the scenario through ``nanopos_bringup.pipel
 process (the sample loop, the estimator, the controller's decisions and the supervisor as the
 nodes run them, with no ROS, no messages and no recording), long minus short. Its CPU per block
 over the bytes floor is what the ratio target would have to leave room for (0.3 of the floor
-for all of the nanopos code, its glue to rclpy included); the decisions' and the estimator's
-parts are timed by wrapping ``retune.decide`` and ``BlockEstimator.answer`` for these runs. The
-machine and its load are printed; tests never assert these figures (docs/performance.md).
+for all of the nanopos code, its glue to rclpy included). Its parts (``WORK_PARTS``) are timed
+in two more runs by wrapping the functions that do them: the decisions and the estimator's
+answers, and within them the code that is compiled already and the decisions' LAPACK calls,
+the part of the work that no rewrite of the Python around it would take out. The machine and
+its load are printed; tests never assert these figures (docs/performance.md).
 """
 from __future__ import annotations
 
@@ -249,18 +251,43 @@ def rclpy_floor(n_blocks: int, per_block: dict, block_size: int, supervisor: boo
     return cpu_s / n_blocks
 
 
+# What ``pipeline_work_us`` times by wrapping, as (module, attribute, part). The decisions and
+# the estimator's answers are the work's two largest parts; "compiled" is the code that is numba
+# already (the sample loop's segment, the algebraic estimator's block, the stability check's
+# grid, return difference and search, POEDM's block observations) and "linear algebra" the
+# LAPACK calls the decisions make through numpy and scipy. Those two are within the first two
+# (and the sample loop): what would remain of the work if every line of Python around them
+# were gone.
+WORK_PARTS = (
+    ("nanopos_controller.retune", "decide", "decisions"),
+    ("nanopos_estimator.block_answers", "BlockEstimator.answer", "estimator"),
+    ("nanopos_rig.sample_loop", "_run_segment", "compiled"),
+    ("nanopos_estimator.algebraic", "_estimate_block", "compiled"),
+    ("nanopos_controller.stability", "_grid_around", "compiled"),
+    ("nanopos_controller.stability", "_modal_return_difference", "compiled"),
+    ("nanopos_controller.stability", "_golden_minimum", "compiled"),
+    ("nanopos_controller.poedm", "block_observations", "compiled"),
+    ("numpy.linalg", "eig", "linear algebra"),
+    ("numpy.linalg", "eigvals", "linear algebra"),
+    ("numpy.linalg", "svd", "linear algebra"),
+    ("numpy.linalg", "solve", "linear algebra"),
+    ("scipy.linalg", "expm", "linear algebra"),
+)
+
+
 def pipeline_work_us(scenario: pathlib.Path, long_s: float,
                      short_s: float) -> dict[str, float]:
     """CPU per block of the run's own work with no ROS at all: the same scenario through
     ``nanopos_bringup.pipeline`` (the sample loop, the estimator, the controller's decisions,
-    the supervisor; no messages, no recording), long minus short over the extra blocks;
-    ``total``, and the parts spent in ``retune.decide`` and ``BlockEstimator.answer``
-    (timed by wrapping them for these runs)."""
+    the supervisor; no messages, no recording), long minus short over the extra blocks.
+    ``total`` is timed as the nodes run it; the parts of ``WORK_PARTS`` in two more runs with
+    those functions wrapped (the wrappers' own cost stays out of ``total``)."""
+    import importlib
+
     from nanopos_bringup.pipeline import run_pipeline
     from nanopos_bringup.scenario import load_scenario
-    from nanopos_controller import retune
-    from nanopos_estimator.block_answers import BlockEstimator
-    spent = {"decisions": 0.0, "estimator": 0.0}
+    loaded = load_scenario(scenario)
+    spent = dict.fromkeys((part for _, _, part in WORK_PARTS), 0.0)
 
     def timed(part, function):
         def call(*args, **kwargs):
@@ -271,23 +298,29 @@ def pipeline_work_us(scenario: pathlib.Path, long_s: float,
                 spent[part] += time.process_time() - start
         return call
 
-    decide, answer = retune.decide, BlockEstimator.answer
-    retune.decide = timed("decisions", decide)
-    BlockEstimator.answer = timed("estimator", answer)
-    try:
-        loaded = load_scenario(scenario)
-        runs = {}
-        for duration_s in (short_s, long_s, short_s):   # the first run loads compiled code
-            spent.update(decisions=0.0, estimator=0.0)
-            start = time.process_time()
-            blocks = len(run_pipeline(loaded.with_duration(duration_s)).answers)
-            runs[duration_s] = (time.process_time() - start, blocks, dict(spent))
-    finally:
-        retune.decide, BlockEstimator.answer = decide, answer
-    (long_cpu, long_blocks, long_parts), (short_cpu, short_blocks, short_parts) = \
-        runs[long_s], runs[short_s]
+    def run(duration_s):
+        spent.update(dict.fromkeys(spent, 0.0))
+        start = time.process_time()
+        blocks = len(run_pipeline(loaded.with_duration(duration_s)).answers)
+        return time.process_time() - start, blocks, dict(spent)
+
+    run(short_s)    # loads the compiled code
+    (long_cpu, long_blocks, _), (short_cpu, short_blocks, _) = run(long_s), run(short_s)
     extra = long_blocks - short_blocks
     out = {"total": 1e6 * (long_cpu - short_cpu) / extra}
+    wrapped = []
+    for module_name, attribute, part in WORK_PARTS:
+        owner = importlib.import_module(module_name)
+        *path, name = attribute.split(".")
+        for step in path:
+            owner = getattr(owner, step)
+        wrapped.append((owner, name, getattr(owner, name)))
+        setattr(owner, name, timed(part, wrapped[-1][2]))
+    try:
+        (_, _, long_parts), (_, _, short_parts) = run(long_s), run(short_s)
+    finally:
+        for owner, name, function in reversed(wrapped):
+            setattr(owner, name, function)
     for part in spent:
         out[part] = 1e6 * (long_parts[part] - short_parts[part]) / extra
     return out
@@ -307,7 +340,7 @@ def main() -> int:
     rtfs, cpus = [], []
     floors = {"bytes": [], "typed": []}
     ratios = {"bytes": [], "typed": []}
-    work_ratios = []
+    work_ratios, kernel_ratios = [], []
     with tempfile.TemporaryDirectory(prefix="nanopos-bench-") as tmp:
         folder = pathlib.Path(tmp)
         scenario = scenario_file(folder, args.supervisor)
@@ -335,6 +368,8 @@ def main() -> int:
                 floors[kind].append(us)
                 ratios[kind].append(cpu_us / us)
             work_ratios.append(work_us / floor_us["bytes"])
+            kernel_ratios.append((work["compiled"] + work["linear algebra"])
+                                 / floor_us["bytes"])
             print(f"  pair {i + 1}: {args.long:g} s in {long_wall:.2f} s wall, {args.short:g} s "
                   f"in {short_wall:.2f} s: RTF {rtf:.2f}, {cpu_us:.0f} us CPU a block; floor "
                   f"{floor_us['bytes']:.0f} us as bytes (ratio {cpu_us / floor_us['bytes']:.2f}),"
@@ -342,7 +377,9 @@ def main() -> int:
                   f"work alone, no ROS, {work_us:.0f} us ({work_us / floor_us['bytes']:.2f} x "
                   f"the bytes floor: decisions {work['decisions']:.0f}, estimator "
                   f"{work['estimator']:.0f}, the rest "
-                  f"{work_us - work['decisions'] - work['estimator']:.0f})")
+                  f"{work_us - work['decisions'] - work['estimator']:.0f}; within it, "
+                  f"compiled code {work['compiled']:.0f} and linear algebra "
+                  f"{work['linear algebra']:.0f})")
     graph = "processes" if args.processes else "composed"
     target = TARGET_RTF_SUPERVISOR if args.supervisor else TARGET_RTF
     rtf = statistics.median(rtfs)
@@ -367,6 +404,10 @@ def main() -> int:
           f"decisions{', supervisor' if args.supervisor else ''}): median {work:.2f} x the bytes "
           f"floor (min {min(work_ratios):.2f}, max {max(work_ratios):.2f}), where the ratio "
           f"target leaves {TARGET_FLOOR_RATIO - 1:.2f} x it for all of the nanopos code")
+    kernels = statistics.median(kernel_ratios)
+    print(f"  of that work, the compiled code and the decisions' linear algebra alone (no line of "
+          f"Python around them): median {kernels:.2f} x the bytes floor (min "
+          f"{min(kernel_ratios):.2f}, max {max(kernel_ratios):.2f})")
     print(f"  {load()}")
     return 0
 
