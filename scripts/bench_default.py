@@ -251,7 +251,7 @@ def rclpy_floor(n_blocks: int, per_block: dict, block_size: int, supervisor: boo
     return cpu_s / n_blocks
 
 
-# What ``pipeline_work_us`` times by wrapping, as (module, attribute, part). The decisions and
+# What ``pipeline_work_us`` times by wrapping, as (part, module, attributes). The decisions and
 # the estimator's answers are the work's two largest parts; "compiled" is the code that is numba
 # already (the sample loop's segment, the algebraic estimator's block, the stability check's
 # grid, return difference and search, POEDM's block observations) and "linear algebra" the
@@ -259,19 +259,15 @@ def rclpy_floor(n_blocks: int, per_block: dict, block_size: int, supervisor: boo
 # (and the sample loop): what would remain of the work if every line of Python around them
 # were gone.
 WORK_PARTS = (
-    ("nanopos_controller.retune", "decide", "decisions"),
-    ("nanopos_estimator.block_answers", "BlockEstimator.answer", "estimator"),
-    ("nanopos_rig.sample_loop", "_run_segment", "compiled"),
-    ("nanopos_estimator.algebraic", "_estimate_block", "compiled"),
-    ("nanopos_controller.stability", "_grid_around", "compiled"),
-    ("nanopos_controller.stability", "_modal_return_difference", "compiled"),
-    ("nanopos_controller.stability", "_golden_minimum", "compiled"),
-    ("nanopos_controller.poedm", "block_observations", "compiled"),
-    ("numpy.linalg", "eig", "linear algebra"),
-    ("numpy.linalg", "eigvals", "linear algebra"),
-    ("numpy.linalg", "svd", "linear algebra"),
-    ("numpy.linalg", "solve", "linear algebra"),
-    ("scipy.linalg", "expm", "linear algebra"),
+    ("decisions", "nanopos_controller.retune", ("decide",)),
+    ("estimator", "nanopos_estimator.block_answers", ("BlockEstimator.answer",)),
+    ("compiled", "nanopos_rig.sample_loop", ("_run_segment",)),
+    ("compiled", "nanopos_estimator.algebraic", ("_estimate_block",)),
+    ("compiled", "nanopos_controller.stability",
+     ("_grid_around", "_modal_return_difference", "_golden_minimum")),
+    ("compiled", "nanopos_controller.poedm", ("block_observations",)),
+    ("linear algebra", "numpy.linalg", ("eig", "eigvals", "svd", "solve")),
+    ("linear algebra", "scipy.linalg", ("expm",)),
 )
 
 
@@ -282,12 +278,13 @@ def pipeline_work_us(scenario: pathlib.Path, long_s: float,
     the supervisor; no messages, no recording), long minus short over the extra blocks.
     ``total`` is timed as the nodes run it; the parts of ``WORK_PARTS`` in two more runs with
     those functions wrapped (the wrappers' own cost stays out of ``total``)."""
+    import functools
     import importlib
 
     from nanopos_bringup.pipeline import run_pipeline
     from nanopos_bringup.scenario import load_scenario
     loaded = load_scenario(scenario)
-    spent = dict.fromkeys((part for _, _, part in WORK_PARTS), 0.0)
+    spent = dict.fromkeys((part for part, _, _ in WORK_PARTS), 0.0)
 
     def timed(part, function):
         def call(*args, **kwargs):
@@ -309,13 +306,13 @@ def pipeline_work_us(scenario: pathlib.Path, long_s: float,
     extra = long_blocks - short_blocks
     out = {"total": 1e6 * (long_cpu - short_cpu) / extra}
     wrapped = []
-    for module_name, attribute, part in WORK_PARTS:
-        owner = importlib.import_module(module_name)
-        *path, name = attribute.split(".")
-        for step in path:
-            owner = getattr(owner, step)
-        wrapped.append((owner, name, getattr(owner, name)))
-        setattr(owner, name, timed(part, wrapped[-1][2]))
+    for part, module_name, attributes in WORK_PARTS:
+        module = importlib.import_module(module_name)
+        for attribute in attributes:
+            *path, name = attribute.split(".")
+            owner = functools.reduce(getattr, path, module)
+            wrapped.append((owner, name, getattr(owner, name)))
+            setattr(owner, name, timed(part, wrapped[-1][2]))
     try:
         (_, _, long_parts), (_, _, short_parts) = run(long_s), run(short_s)
     finally:

@@ -72,12 +72,19 @@ class TruthRecord(NamedTuple):
     reason: str
 
 
-EstimateRecord = NamedTuple("EstimateRecord", [
-    ("index", int), ("time_s", float),
-    *list(typing.get_type_hints(cdr.EstimateFields).items())[2:]])
-EstimateRecord.__doc__ = """An ``estimate`` message (ParameterEstimate), or the estimate a tuning
-came from: its position and time, then the message's fields as ``cdr.EstimateFields`` reads
-them after the stamp (one list of the message's fields, the reader's)."""
+def _message_record(name: str, fields: type, doc: str) -> type:
+    """A record type of a message: its position and time, then the message's fields as the
+    ``cdr`` reader's ``fields`` reads them after the stamp (one list of a message's fields, the
+    reader's)."""
+    record = NamedTuple(name, [("index", int), ("time_s", float),
+                               *list(typing.get_type_hints(fields).items())[2:]])
+    record.__doc__ = doc
+    return record
+
+
+EstimateRecord = _message_record(
+    "EstimateRecord", cdr.EstimateFields,
+    "An ``estimate`` message (ParameterEstimate), or the estimate a tuning came from.")
 
 
 class TuningRecord(NamedTuple):
@@ -94,17 +101,8 @@ class TuningRecord(NamedTuple):
     estimate: EstimateRecord
 
 
-class ModeRecord(NamedTuple):
-    """A ``mode`` message (SupervisorMode)."""
-
-    index: int
-    time_s: float
-    block: int
-    mode: int
-    closed_loop_observer: float
-    open_loop_observer: float
-    identification_std_v: float
-    reason: str
+ModeRecord = _message_record("ModeRecord", cdr.ModeFields,
+                             "A ``mode`` message (SupervisorMode).")
 
 
 class StatusRecord(NamedTuple):
